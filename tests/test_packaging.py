@@ -1,0 +1,44 @@
+"""The three packages are ament_python packages, installed the way colcon lays them out."""
+
+import configparser
+import re
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ["tether_sim", "tether_analysis", "tether_msgs_py"]
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_ament_python_layout(package):
+    root = ROOT / package
+    manifest = ET.parse(root / "package.xml").getroot()
+    assert manifest.findtext("name") == package
+    assert manifest.find("export/build_type").text == "ament_python"
+    assert (root / "resource" / package).is_file()
+    assert (root / package / "__init__.py").is_file()
+    cfg = configparser.ConfigParser()
+    cfg.read(root / "setup.cfg")
+    assert cfg["develop"]["script_dir"] == f"$base/lib/{package}"
+    assert cfg["install"]["install_scripts"] == f"$base/lib/{package}"
+    setup = (root / "setup.py").read_text(encoding="utf-8")
+    assert re.search(rf'PACKAGE = "{package}"', setup)
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_installed_with_ament_index_marker(package):
+    prefix = Path(sys.prefix)
+    assert (prefix / "share/ament_index/resource_index/packages" / package).is_file()
+    assert (prefix / "share" / package / "package.xml").is_file()
+    module = __import__(package)
+    assert Path(module.__file__).resolve().is_relative_to(prefix.resolve())
+
+
+def test_numeric_cores_import_no_ros():
+    for core in (ROOT / "tether_sim/tether_sim/core",):
+        for source in core.rglob("*.py"):
+            text = source.read_text(encoding="utf-8")
+            assert not re.search(r"^\s*(import|from)\s+(rclpy|rosidl|tether_msgs)", text, re.M), source

@@ -1,0 +1,98 @@
+"""The stepper contract and the order and stability of each method."""
+
+import numpy as np
+import pytest
+
+from tether_sim.core import IntegrationError, Perturbation, make_stepper
+from tether_sim.core.steppers import RationalRungeKutta, RungeKutta4, ScipyStepper, stable_step
+
+from ..helpers import model, spectrum
+
+
+def pendulum(t, y):
+    return np.array([y[1], -np.sin(y[0])])
+
+
+def exact_pendulum(t_end):
+    return ScipyStepper("dop853", pendulum, 0.0, np.array([1.0, 0.0]), rtol=1e-13, atol=1e-14).advance_to(t_end)
+
+
+@pytest.mark.parametrize(("method", "order"), [(RationalRungeKutta, 2), (RungeKutta4, 4)])
+def test_observed_order_on_a_nonlinear_system(method, order, report):
+    reference = exact_pendulum(2.0)
+    errors = [
+        np.linalg.norm(method(pendulum, 0.0, np.array([1.0, 0.0]), h).advance_to(2.0) - reference)
+        for h in (0.04, 0.02, 0.01)
+    ]
+    observed = np.log2(np.array(errors[:-1]) / errors[1:])
+    report(f"{method.name}: errors " + ", ".join(f"{e:.2e}" for e in errors) + f", orders {np.round(observed, 3)}")
+    assert np.all(np.abs(observed - order) < 0.15)
+
+
+def test_rational_rk_is_the_pade_approximant_on_a_linear_scalar():
+    for z in (-0.3, 0.7, -50.0):
+        step = RationalRungeKutta(lambda t, y, z=z: z * y, 0.0, np.array([1.0]), 1.0)
+        step.step()
+        assert step.y[0] == pytest.approx((1 + z / 2) / (1 - z / 2), rel=1e-13)
+
+
+def test_rational_rk_stays_put_at_a_fixed_point():
+    step = RationalRungeKutta(lambda t, y: np.zeros_like(y), 0.0, np.array([1.0, 2.0]), 0.1)
+    np.testing.assert_array_equal(step.advance_to(1.0), [1.0, 2.0])
+
+
+def test_advance_to_lands_exactly_and_never_goes_back():
+    step = RungeKutta4(pendulum, 0.0, np.array([1.0, 0.0]), 0.03)
+    step.advance_to(0.1)
+    assert step.t == 0.1
+    y = step.advance_to(0.25)
+    assert step.t == 0.25
+    np.testing.assert_allclose(y, exact_pendulum(0.25), atol=1e-7)
+    with pytest.raises(ValueError, match="before"):
+        step.advance_to(0.2)
+
+
+def test_scipy_stepper_interpolates_inside_its_last_step():
+    step = ScipyStepper("dop853", pendulum, 0.0, np.array([1.0, 0.0]), rtol=1e-12, atol=1e-13)
+    step.step()
+    inside = step.t / 2
+    np.testing.assert_allclose(step.advance_to(inside), exact_pendulum(inside), atol=1e-10)
+    assert step.t > inside
+
+
+@pytest.mark.parametrize(
+    ("integrator", "tolerance"),
+    # the rational RK is of second order: at its default step it is the least accurate
+    [("rational_rk", 1e-5), ("rk4", 1e-6), ("radau", 1e-6), ("bdf", 1e-6), ("rk45", 1e-6)],
+)
+def test_every_integrator_follows_the_tether(integrator, tolerance, report):
+    m = model()
+    eq = spectrum(m)[1]
+    y0 = Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(m, eq.state)
+    reference = make_stepper("dop853", m, y0, rtol=1e-12, atol=1e-13).advance_to(0.5)
+    stepper = make_stepper(integrator, m, y0)
+    error = np.max(np.abs(stepper.advance_to(0.5) - reference)[: 2 * m.moving_nodes])
+    report(f"{integrator}: max position error after 0.5/omega {error:.2e} l0, {stepper.nfev} rhs evaluations")
+    assert error < tolerance
+
+
+def test_blow_up_is_detected_and_stops_the_stepper():
+    m = model()
+    eq = spectrum(m)[1]
+    y0 = Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(m, eq.state)
+    stepper = make_stepper("rk4", m, y0, step_size=20 * stable_step(m, y0))
+    with pytest.raises(IntegrationError, match="non-finite"):
+        stepper.advance_to(5.0)
+    assert stepper.status == "failed"
+    with pytest.raises(IntegrationError):
+        stepper.step()
+
+
+def test_rejects_bad_arguments():
+    m = model()
+    with pytest.raises(ValueError, match="unknown"):
+        make_stepper("euler", m, np.zeros(m.state_size))
+    with pytest.raises(ValueError, match="step_size"):
+        RungeKutta4(pendulum, 0.0, np.array([1.0, 0.0]), 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        RungeKutta4(pendulum, 0.0, np.array([np.nan, 0.0]), 0.1)

@@ -1,0 +1,76 @@
+"""Steady states, eqs. (19)-(22), and Fig. 2 of the paper."""
+
+import numpy as np
+import pytest
+
+from tether_sim.core import Discretization, TetherModel, TetherParameters, solve_equilibrium
+from tether_sim.core.equilibrium import RESIDUAL_TOLERANCE
+
+from .helpers import model
+
+
+def _bow(eq):
+    """Largest deviation of the tether from the Shuttle-subsatellite chord (units l0, + is behind)."""
+    deviation = eq.y - eq.x * eq.tip_y / eq.tip_x
+    return deviation[np.argmax(np.abs(deviation))]
+
+
+@pytest.mark.parametrize("mass_kg", [1000.0, 250.0])
+def test_fig2_shapes(mass_kg, report):
+    """With drag the tip trails the local vertical (y > 0) and the tether bows further back; the
+    effect decreases with the subsatellite's weight (section III)."""
+    eq = solve_equilibrium(model(subsatellite_mass_kg=mass_kg))
+    bare = solve_equilibrium(model(drag=False, subsatellite_mass_kg=mass_kg))
+    s = eq.summary()
+    report(
+        f"M={mass_kg:g} kg: x_l={s['x_l_m']:.1f} m, y_l={s['y_l_m']:.1f} m, angle={s['angle_deg']:.3f} deg, "
+        f"bow={_bow(eq) * 8e4:.1f} m, tension {s['tension_shuttle_N']:.2f} / {s['tension_subsatellite_N']:.2f} N; "
+        f"without aerodynamics y_l={bare.tip_y * 8e4:.2e} m"
+    )
+    assert eq.tip_y > 0
+    assert _bow(eq) > 0  # the tether curves backwards between the ends
+    assert np.all(np.diff(eq.y) > 0)  # monotone trailing, as in Fig. 2
+    assert abs(bare.tip_y) < 1e-12 and np.max(np.abs(bare.y)) < 1e-12
+    assert eq.tension_shuttle_n > eq.tension_subsatellite_n > 0
+
+
+def test_lighter_subsatellite_trails_further():
+    light = solve_equilibrium(model(subsatellite_mass_kg=250.0))
+    heavy = solve_equilibrium(model(subsatellite_mass_kg=1000.0))
+    assert light.angle_rad > 2 * heavy.angle_rad
+
+
+@pytest.mark.parametrize(
+    "discretization",
+    [Discretization(12), Discretization(40, 3, "uniform"), Discretization(60, 5, "uniform"), Discretization()],
+)
+def test_residual(discretization, report):
+    eq = solve_equilibrium(model(discretization, damping_kg_s=2.0))
+    report(f"{discretization}: residual {eq.residual:.2e}, floor {eq.residual_floor:.2e}, {eq.iterations} Newton steps")
+    assert eq.residual <= max(RESIDUAL_TOLERANCE, 10 * eq.residual_floor)
+    if discretization.nodes <= 12:
+        assert eq.residual <= RESIDUAL_TOLERANCE
+
+
+def test_discretizations_agree_on_the_equilibrium():
+    reference = solve_equilibrium(model(Discretization(32)))
+    local = solve_equilibrium(model(Discretization(80, 5, "uniform")))
+    assert local.tip_x == pytest.approx(reference.tip_x, rel=1e-6)
+    assert local.tip_y == pytest.approx(
+        reference.tip_y, rel=1e-3
+    )  # the kinked log-linear density limits y_l to algebraic convergence
+    assert local.tension_shuttle_n == pytest.approx(reference.tension_shuttle_n, rel=1e-5)
+
+
+def test_damping_does_not_change_the_equilibrium():
+    undamped = solve_equilibrium(model())
+    damped = solve_equilibrium(model(damping_kg_s=2.0))
+    np.testing.assert_allclose(damped.state, undamped.state, atol=1e-12)
+
+
+def test_massless_tether_is_straight():
+    from tether_sim.core import ModelOptions
+
+    eq = solve_equilibrium(TetherModel(TetherParameters(), options=ModelOptions(massless_tether=True)))
+    np.testing.assert_allclose(eq.y / eq.tip_y, eq.x / eq.tip_x)
+    assert eq.tip_y > 0

@@ -1,0 +1,105 @@
+"""The discretized right-hand side: its Jacobian, its variants, its conservation law."""
+
+import numpy as np
+import pytest
+
+from tether_sim.core import Discretization, ModelOptions, Perturbation, TetherModel, TetherParameters, make_stepper
+
+from .helpers import model, spectrum
+
+
+def test_complex_step_jacobian_matches_finite_differences():
+    m = model(damping_kg_s=2.0)
+    eq = spectrum(m)[1]
+    rng = np.random.default_rng(1)
+    state = eq.state + 1e-4 * rng.standard_normal(m.state_size)
+    jac = m.jacobian(state)
+    h = 1e-7
+    for j in rng.choice(m.state_size, 12, replace=False):
+        e = np.zeros(m.state_size)
+        e[j] = h
+        fd = (m.rhs(0, state + e) - m.rhs(0, state - e)) / (2 * h)
+        np.testing.assert_allclose(jac[:, j], fd, rtol=1e-5, atol=1e-6 * np.max(np.abs(jac)))
+
+
+def test_batched_rhs_equals_column_by_column():
+    m = model(Discretization(12, 3, "uniform"), damping_kg_s=2.0)
+    eq = spectrum(m)[1]
+    batch = eq.state[:, None] + 1e-3 * np.random.default_rng(2).standard_normal((m.state_size, 4))
+    together = m.rhs(0, batch)
+    for k in range(4):
+        np.testing.assert_allclose(together[:, k], m.rhs(0, batch[:, k]), rtol=1e-12, atol=1e-12)
+
+
+def test_readings_differ_by_order_strain(report):
+    """Paper and consistent readings: frequencies within ~1-2 % (O(eps), eps ~ 2 %)."""
+    paper = spectrum(model(reading="paper"))[0][:5]
+    consistent = spectrum(model(reading="consistent"))[0][:5]
+    rel = np.abs(consistent.imag / paper.imag - 1)
+    report("frequency ratio consistent/paper - 1, first five modes: " + ", ".join(f"{r:.2e}" for r in rel))
+    assert np.max(rel) < 0.03
+    assert np.max(rel) > 1e-4  # they are different models
+
+
+def test_consistent_reading_needs_the_global_chebyshev_grid():
+    with pytest.raises(ValueError, match="global stencil"):
+        model(Discretization(20, 3, "uniform"), reading="consistent")
+
+
+def test_jacobi_integral_is_conserved_without_drag_and_damping(report):
+    """Consistent reading: drift <= 1e-6 of the perturbation energy over one orbit."""
+    m = TetherModel(
+        TetherParameters(),
+        Discretization(12),
+        ModelOptions(reading="consistent", tether_aerodynamics=False, subsatellite_aerodynamics=False, damping=False),
+    )
+    eq = spectrum(m)[1]
+    y0 = Perturbation(tip_velocity_m_s=(0.3, 0.5), tip_displacement_m=(0.0, 20.0)).apply(m, eq.state)
+    h_eq, h0 = m.jacobi_integral(eq.state), m.jacobi_integral(y0)
+    stepper = make_stepper("dop853", m, y0, rtol=1e-12, atol=1e-14)
+    drift = max(abs(m.jacobi_integral(stepper.advance_to(t)) - h0) for t in np.linspace(0, 2 * np.pi, 25)[1:])
+    report(f"perturbation energy {h0 - h_eq:.3e}, max drift / perturbation energy {drift / (h0 - h_eq):.2e}")
+    assert drift <= 1e-6 * (h0 - h_eq)
+
+
+def test_variants_switch_their_terms_off():
+    p = TetherParameters(damping_kg_s=2.0)
+    full = TetherModel(p)
+    state = spectrum(full)[1].state.copy()
+    state[3 * full.moving_nodes - 1] += 1e-3  # a tip velocity: damping and drag both act
+    base = full.rhs(0, state)
+    for option in ("tether_aerodynamics", "subsatellite_aerodynamics", "damping"):
+        other = TetherModel(p, options=ModelOptions(**{option: False}))
+        assert np.max(np.abs(other.rhs(0, state) - base)) > 1e-8, option
+    massless = TetherModel(p, options=ModelOptions(massless_tether=True))
+    assert massless.state_size == 4
+
+
+def test_no_drift_from_the_discretization_at_equilibrium(report):
+    """Integrated from the equilibrium itself, the state stays there (to its round-off floor)."""
+    m = model(drag=True)
+    eq = spectrum(m)[1]
+    y = make_stepper("rk4", m, eq.state).advance_to(2 * np.pi)
+    drift = np.max(np.abs(y - eq.state))
+    report(f"max state change over one orbit from equilibrium: {drift:.2e} (units l0, omega l0)")
+    assert drift < 1e-8
+
+
+def test_small_perturbation_follows_the_linearization(report):
+    """Nonlinear - linear = O(delta^2): relative deviation from expm(J t) delta halves with delta."""
+    from scipy.linalg import expm
+
+    m = model(drag=True)
+    eq = spectrum(m)[1]
+    jac = m.jacobian(eq.state)
+    t_end = 1.0
+    deviations = []
+    for kick in (0.005, 0.0025):
+        y0 = Perturbation(tip_velocity_m_s=(0.0, kick)).apply(m, eq.state)
+        delta = y0 - eq.state
+        nonlinear = make_stepper("dop853", m, y0, rtol=1e-11, atol=1e-14).advance_to(t_end) - eq.state
+        linear = expm(jac * t_end) @ delta
+        deviations.append(np.linalg.norm(nonlinear - linear) / np.linalg.norm(linear))
+    report(f"relative nonlinear-linear deviation for kicks 0.005, 0.0025 m/s: {deviations[0]:.2e}, {deviations[1]:.2e}")
+    assert deviations[0] < 1e-3
+    assert deviations[0] / deviations[1] == pytest.approx(2.0, rel=0.1)

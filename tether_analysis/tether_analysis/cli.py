@@ -1,0 +1,291 @@
+"""The `tether` command line: the model and its analysis for researchers, SI units in flags.
+
+    tether equilibrium --length-km L --mass-kg M [...] [--json]
+    tether simulate --length-km L --mass-kg M --duration-s T [--perturb KIND=A,B] [--out FILE]
+
+Bad arguments exit with status 2 and one line `tether: error: <reason>`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+
+from tether_sim.core import (
+    INTEGRATORS,
+    Discretization,
+    EquilibriumError,
+    IntegrationError,
+    ModelOptions,
+    ParameterError,
+    Perturbation,
+    TetherModel,
+    TetherParameters,
+    make_stepper,
+    record,
+    solve_equilibrium,
+)
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    """A reason to stop with a one-line message."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"tether: error: {message}\n")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {value}")
+    return value
+
+
+def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    defaults = TetherParameters()
+    grid = Discretization()
+    g = parser.add_argument_group("physical parameters (defaults: the paper's)")
+    g.add_argument(
+        "--length-km", type=_finite_float, default=defaults.length_m / 1e3, help="unstretched length l0 [km]"
+    )
+    g.add_argument(
+        "--mass-kg", type=_finite_float, default=defaults.subsatellite_mass_kg, help="subsatellite mass M [kg]"
+    )
+    g.add_argument(
+        "--damping",
+        type=_finite_float,
+        default=defaults.damping_kg_s,
+        metavar="KG_PER_S",
+        help="tether damping c [kg/s]",
+    )
+    g.add_argument(
+        "--tether-cd",
+        type=_finite_float,
+        default=defaults.tether_drag_coefficient,
+        metavar="X",
+        help="tether drag coefficient C_d",
+    )
+    g.add_argument(
+        "--sat-cd",
+        type=_finite_float,
+        default=defaults.subsatellite_drag_coefficient,
+        metavar="X",
+        help="subsatellite drag coefficient C_D",
+    )
+    g.add_argument(
+        "--area",
+        type=_finite_float,
+        default=defaults.subsatellite_area_m2,
+        metavar="M2",
+        help="subsatellite reference area S [m^2]",
+    )
+    g.add_argument(
+        "--altitude-km", type=_finite_float, default=defaults.altitude_m / 1e3, help="Shuttle altitude R_B - R_E [km]"
+    )
+    d = parser.add_argument_group("discretization and model variant")
+    d.add_argument("--nodes", type=_positive_int, default=grid.nodes, metavar="N", help="number of nodes N")
+    d.add_argument(
+        "--stencil", type=_positive_int, default=grid.stencil, metavar="L", help="adjacent nodes per derivative L"
+    )
+    d.add_argument(
+        "--distribution", choices=("uniform", "chebyshev"), default=grid.distribution, help="node distribution"
+    )
+    d.add_argument(
+        "--reading",
+        choices=("paper", "consistent"),
+        default="paper",
+        help="outer derivative d/ds (paper) or d/ds0 (consistent)",
+    )
+    d.add_argument("--no-tether-drag", action="store_true", help="switch off aerodynamics on the tether")
+    d.add_argument("--no-sat-drag", action="store_true", help="switch off aerodynamics on the subsatellite")
+    d.add_argument("--massless", action="store_true", help="massless straight tether (Fig. 6 case 1)")
+
+
+def build_model(args: argparse.Namespace) -> TetherModel:
+    """The model the flags describe; invalid values raise CliError naming the flag's parameter."""
+    try:
+        parameters = TetherParameters(
+            altitude_m=args.altitude_km * 1e3,
+            length_m=args.length_km * 1e3,
+            subsatellite_mass_kg=args.mass_kg,
+            damping_kg_s=args.damping,
+            tether_drag_coefficient=args.tether_cd,
+            subsatellite_drag_coefficient=args.sat_cd,
+            subsatellite_area_m2=args.area,
+        )
+        discretization = Discretization(args.nodes, args.stencil, args.distribution)
+        options = ModelOptions(
+            reading=args.reading,
+            tether_aerodynamics=not args.no_tether_drag,
+            subsatellite_aerodynamics=not args.no_sat_drag,
+            massless_tether=args.massless,
+        )
+        return TetherModel(parameters, discretization, options)
+    except (ParameterError, ValueError) as error:
+        raise CliError(str(error)) from None
+
+
+def _equilibrium(model: TetherModel) -> Any:
+    try:
+        return solve_equilibrium(model)
+    except EquilibriumError as error:
+        raise CliError(str(error)) from None
+
+
+def _describe(model: TetherModel) -> dict[str, Any]:
+    d = model.discretization
+    return {
+        "parameters": model.parameters.to_dict(),
+        "discretization": {"nodes": d.nodes, "stencil": d.stencil, "distribution": d.distribution},
+        "options": dict(vars(model.options)),
+        "orbit_rate_rad_s": model.parameters.orbit_rate_rad_s,
+    }
+
+
+def _print_table(title: str, rows: dict[str, float]) -> None:
+    print(title)
+    width = max(len(k) for k in rows)
+    for key, value in rows.items():
+        print(f"  {key:<{width}}  {value:.6g}")
+
+
+def cmd_equilibrium(args: argparse.Namespace) -> int:
+    model = build_model(args)
+    eq = _equilibrium(model)
+    result = {"equilibrium": eq.summary(), "products": model.products.to_dict(), **_describe(model)}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        _print_table(f"equilibrium (l0 = {args.length_km:g} km, M = {args.mass_kg:g} kg)", eq.summary())
+        _print_table("characteristic products", model.products.to_dict())
+    return 0
+
+
+def _parse_perturbation(items: Sequence[str]) -> Perturbation:
+    kinds = {"velocity": "tip_velocity_m_s", "displacement": "tip_displacement_m"}
+    fields: dict[str, tuple[float, float]] = {}
+    for item in items:
+        kind, _, values = item.partition("=")
+        if kind not in kinds:
+            raise CliError(f"--perturb: unknown kind {kind!r} (velocity=VX,VY in m/s or displacement=DX,DY in m)")
+        try:
+            a, b = (float(v) for v in values.split(","))
+        except ValueError:
+            raise CliError(f"--perturb: expected {kind}=A,B with two numbers, got {item!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise CliError(f"--perturb: components must be finite, got {item!r}")
+        fields[kinds[kind]] = (a, b)
+    return Perturbation(**fields)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    model = build_model(args)
+    if not args.duration_s > 0:
+        raise CliError(f"--duration-s: must be > 0, got {args.duration_s:g}")
+    if not args.sample_s > 0:
+        raise CliError(f"--sample-s: must be > 0, got {args.sample_s:g}")
+    eq = _equilibrium(model)
+    perturbation = _parse_perturbation(args.perturb or ["velocity=0,0.1"])
+    y0 = perturbation.apply(model, eq.state)
+    try:
+        stepper = make_stepper(args.integrator, model, y0)
+        history = record(model, stepper, args.duration_s, args.sample_s)
+    except IntegrationError as error:
+        raise CliError(str(error)) from None
+    if args.out:
+        _write_history(Path(args.out), history)
+    summary = history.summary()
+    summary["steps"] = float(stepper.nsteps)
+    summary["rhs_evaluations"] = float(stepper.nfev)
+    if args.json:
+        print(json.dumps({"equilibrium": eq.summary(), "history": summary, **_describe(model)}))
+    else:
+        _print_table(f"equilibrium (l0 = {args.length_km:g} km, M = {args.mass_kg:g} kg)", eq.summary())
+        _print_table(f"time history ({args.integrator}, {summary['duration_s']:g} s)", summary)
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def _write_history(path: Path, history: Any) -> None:
+    if path.exists() and not path.is_file():
+        raise CliError(f"--out: {path} is not a file")
+    columns = {
+        "time_s": history.time_s,
+        "x_l_m": history.tip_x_m,
+        "y_l_m": history.tip_y_m,
+        "tension_shuttle_N": history.tension_shuttle_n,
+        "tension_subsatellite_N": history.tension_subsatellite_n,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix == ".npz":
+        np.savez(path, states=history.states, **columns)
+    elif path.suffix == ".csv":
+        data = np.column_stack(list(columns.values()))
+        np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    else:
+        raise CliError(f"--out: unknown format {path.suffix!r} (use .csv or .npz)")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="tether", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("equilibrium", help="steady state (eqs. 19-22) and characteristic products")
+    _add_model_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_equilibrium)
+
+    p = sub.add_parser("simulate", help="nonlinear time history from a perturbed equilibrium")
+    _add_model_arguments(p)
+    p.add_argument("--duration-s", type=_finite_float, required=True, help="simulated time [s]")
+    p.add_argument("--sample-s", type=_finite_float, default=10.0, help="sampling interval [s]")
+    p.add_argument(
+        "--perturb",
+        action="append",
+        metavar="KIND=A,B",
+        help="velocity=VX,VY [m/s] at the subsatellite or displacement=DX,DY [m] (linear along the tether); "
+        "default velocity=0,0.1",
+    )
+    p.add_argument("--integrator", choices=INTEGRATORS, default="rk4", help="time stepper")
+    p.add_argument("--out", help="write the time history (.csv or .npz)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        return int(args.handler(args))
+    except CliError as error:
+        print(f"tether: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,22 @@
+"""Topic and service names of the tethersim suite, relative so that namespaces apply."""
+
+#: Full tether state (positions, velocities, tension and strain per node).
+STATE_TOPIC = "tether/state"
+#: Configuration of the running simulation, latched (transient local).
+CONFIG_TOPIC = "tether/config"
+#: Tether line strip and subsatellite sphere for RViz and Foxglove.
+MARKERS_TOPIC = "tether/markers"
+#: Tether force on the Shuttle.
+WRENCH_TOPIC = "tether/shuttle_wrench"
+#: On-line spectra of y_l, x_l and the Shuttle tension.
+SPECTRUM_TOPIC = "tether/spectrum"
+#: Each stability report, latched.
+STABILITY_TOPIC = "tether/stability"
+#: The stability query service.
+STABILITY_SERVICE = "tether/query_stability"
+#: Simulation control services.
+RESET_SERVICE = "tether/reset"
+PAUSE_SERVICE = "tether/pause"
+#: Standard topics.
+CLOCK_TOPIC = "/clock"
+DIAGNOSTICS_TOPIC = "/diagnostics"

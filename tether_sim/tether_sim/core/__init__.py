@@ -1,0 +1,39 @@
+"""Numerical core of the tether model: no ROS imports, dimensionless internally, SI at the edges.
+
+parameters  - the physical parameter set and the characteristic products (section II, Table 1)
+atmosphere  - density rho(h), eq. (12), US Standard Atmosphere 1976
+quadrature  - differential quadrature weights (section III)
+model       - the discretized right-hand side, eqs. (14)-(18), and its exact Jacobian
+equilibrium - the steady state, eqs. (19)-(22)
+steppers    - time integrators behind one step()/advance_to() contract (section IV)
+perturbation, history - initial states and sampled time histories
+"""
+
+from .atmosphere import Atmosphere, TabulatedAtmosphere
+from .equilibrium import Equilibrium, EquilibriumError, solve_equilibrium
+from .history import TimeHistory, record
+from .model import Discretization, ModelOptions, TetherModel
+from .parameters import CharacteristicProducts, ParameterError, TetherParameters
+from .perturbation import Perturbation
+from .steppers import INTEGRATORS, IntegrationError, Stepper, make_stepper
+
+__all__ = [
+    "INTEGRATORS",
+    "Atmosphere",
+    "CharacteristicProducts",
+    "Discretization",
+    "Equilibrium",
+    "EquilibriumError",
+    "IntegrationError",
+    "ModelOptions",
+    "ParameterError",
+    "Perturbation",
+    "Stepper",
+    "TabulatedAtmosphere",
+    "TetherModel",
+    "TetherParameters",
+    "TimeHistory",
+    "make_stepper",
+    "record",
+    "solve_equilibrium",
+]

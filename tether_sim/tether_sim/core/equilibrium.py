@@ -1,0 +1,185 @@
+"""Steady state of the discretized model, eqs. (19)-(22).
+
+The equilibrium is the root of the same right-hand side the simulation
+integrates, with u = v = 0 (so the damping term vanishes): the accelerations
+at the N - 1 moving nodes as functions of their positions.  The residual is
+the largest dimensionless acceleration (units omega^2 l0).  Newton's method
+with the exact Jacobian and a backtracking line search, from a straight
+vertical tether; if that fails, continuation in the drag coefficients.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .model import TetherModel
+
+RESIDUAL_TOLERANCE = 1e-10
+#: The residual of positions stored in double precision cannot fall below about
+#: eps ||J|| ||x|| (J: the acceleration-position Jacobian, whose norm grows like Pi_S N^2 for
+#: local stencils and Pi_S N^4 for the global one).  Newton stops at the larger of the tolerance
+#: and this many times that floor.
+FLOOR_FACTOR = 10.0
+
+
+class EquilibriumError(RuntimeError):
+    """Newton's method did not reach the residual tolerance."""
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """An equilibrium state and what a user reads off it (dimensionless and SI)."""
+
+    state: NDArray[np.float64]
+    residual: float  # largest acceleration, units omega^2 l0
+    residual_floor: float  # its round-off level, see FLOOR_FACTOR
+    iterations: int
+    x: NDArray[np.float64]  # all N nodes, units of l0
+    y: NDArray[np.float64]
+    tension: NDArray[np.float64]  # units of m omega^2 l0^2
+    stretched_length: float  # l / l0
+    length_m: float
+    tension_scale_n: float
+
+    @property
+    def tip_x(self) -> float:
+        return float(self.x[-1])
+
+    @property
+    def tip_y(self) -> float:
+        return float(self.y[-1])
+
+    @property
+    def angle_rad(self) -> float:
+        """Angle of the Shuttle-subsatellite chord from the local vertical, positive behind (towards +y)."""
+        return math.atan2(self.tip_y, self.tip_x)
+
+    @property
+    def tension_shuttle_n(self) -> float:
+        return float(self.tension[0] * self.tension_scale_n)
+
+    @property
+    def tension_subsatellite_n(self) -> float:
+        return float(self.tension[-1] * self.tension_scale_n)
+
+    def summary(self) -> dict[str, float]:
+        """The equilibrium in the keys of the `tether equilibrium --json` contract."""
+        return {
+            "x_l_m": self.tip_x * self.length_m,
+            "y_l_m": self.tip_y * self.length_m,
+            "x_l": self.tip_x,
+            "y_l": self.tip_y,
+            "angle_deg": math.degrees(self.angle_rad),
+            "tension_shuttle_N": self.tension_shuttle_n,
+            "tension_subsatellite_N": self.tension_subsatellite_n,
+            "tension_shuttle": float(self.tension[0]),
+            "tension_subsatellite": float(self.tension[-1]),
+            "stretched_length_m": self.stretched_length * self.length_m,
+            "residual": self.residual,
+            "residual_floor": self.residual_floor,
+            "newton_iterations": float(self.iterations),
+        }
+
+
+def straight_guess(model: TetherModel) -> NDArray[np.float64]:
+    """Vertical tether with the uniform strain of the inextensible tension 3(1/Pi_M + 1/2)."""
+    pi = model.products
+    strain = 3.0 * (1.0 / pi.Pi_M + 0.5) / pi.Pi_S
+    n = model.moving_nodes
+    state = np.zeros(model.state_size)
+    s0 = model.s0[-n:] if n > 1 else model.s0[-1:]
+    state[:n] = s0 * (1.0 + strain)
+    return state
+
+
+def solve_equilibrium(
+    model: TetherModel,
+    guess: NDArray[np.float64] | None = None,
+    tolerance: float = RESIDUAL_TOLERANCE,
+    max_iterations: int = 50,
+) -> Equilibrium:
+    """Newton on the accelerations at rest; continuation in the drag if a direct solve fails."""
+    start = straight_guess(model) if guess is None else np.asarray(guess, dtype=float)
+    try:
+        state, residual, iterations, floor = _newton(model, start, tolerance, max_iterations)
+    except EquilibriumError:
+        state, residual, iterations, floor = _drag_continuation(model, start, tolerance, max_iterations)
+    x, y = model.node_coordinates(state)
+    return Equilibrium(
+        state=state,
+        residual=residual,
+        residual_floor=floor,
+        iterations=iterations,
+        x=x,
+        y=y,
+        tension=model.tension(state),
+        stretched_length=model.stretched_length(state),
+        length_m=model.parameters.length_m,
+        tension_scale_n=model.parameters.tension_scale_n,
+    )
+
+
+def _newton(
+    model: TetherModel, start: NDArray[np.float64], tolerance: float, max_iterations: int
+) -> tuple[NDArray[np.float64], float, int, float]:
+    n2 = 2 * model.moving_nodes
+    state = start.copy()
+    state[n2:] = 0.0
+
+    def residual_of(s: NDArray[np.float64]) -> NDArray[np.float64]:
+        return model.rhs(0.0, s)[n2:]
+
+    r = residual_of(state)
+    norm = float(np.max(np.abs(r)))
+    for iteration in range(1, max_iterations + 1):
+        if not math.isfinite(norm):
+            break
+        jac = model.jacobian(state)[n2:, :n2]
+        try:
+            step = np.linalg.solve(jac, -r)
+        except np.linalg.LinAlgError:
+            break
+        lam = 1.0
+        while lam > 1e-4:
+            trial = state.copy()
+            trial[:n2] += lam * step
+            r_trial = residual_of(trial)
+            trial_norm = float(np.max(np.abs(r_trial)))
+            if math.isfinite(trial_norm) and trial_norm < (1.0 - 1e-4 * lam) * norm:
+                break
+            lam *= 0.5
+        else:
+            break
+        state, r, norm = trial, r_trial, trial_norm
+        floor = residual_floor(jac, state[:n2])
+        if norm <= max(tolerance, FLOOR_FACTOR * floor):
+            return state, norm, iteration, floor
+    raise EquilibriumError(f"equilibrium: Newton stopped at residual {norm:.3e} (tolerance {tolerance:.1e})")
+
+
+def residual_floor(jacobian: NDArray[np.float64], positions: NDArray[np.float64]) -> float:
+    """eps ||J||_inf max(1, ||x||_inf): the round-off level of the residual at these positions."""
+    norm = float(np.max(np.sum(np.abs(jacobian), axis=1)))
+    return float(np.finfo(float).eps * norm * max(1.0, float(np.max(np.abs(positions)))))
+
+
+def _drag_continuation(
+    model: TetherModel, start: NDArray[np.float64], tolerance: float, max_iterations: int
+) -> tuple[NDArray[np.float64], float, int, float]:
+    p = model.parameters
+    state, total = start, 0
+    for scale in (0.0, 0.25, 0.5, 0.75, 1.0):
+        scaled = replace(
+            model,
+            parameters=p.with_changes(
+                tether_drag_coefficient=scale * p.tether_drag_coefficient,
+                subsatellite_drag_coefficient=scale * p.subsatellite_drag_coefficient,
+            ),
+        )
+        state, residual, iterations, floor = _newton(scaled, state, tolerance, max_iterations)
+        total += iterations
+    return state, residual, total, floor

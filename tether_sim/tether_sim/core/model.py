@@ -1,0 +1,306 @@
+"""The discretized tether model: one right-hand side for simulation, equilibrium and linearization.
+
+Dimensionless variables (section II): length l0, time 1/omega, tension
+m omega^2 l0^2.  Node 1 sits at the Shuttle (eq. 5); the state holds the
+N - 1 moving nodes i = 2..N in blocks,
+
+    xi = (x_2..x_N, y_2..y_N, u_2..u_N, v_2..v_N),        4(N-1) unknowns (eq. 24),
+
+and every method also accepts a batch of states as the columns of a
+(4(N-1), k) array, which is how the exact complex-step Jacobian is formed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .atmosphere import Atmosphere, TabulatedAtmosphere
+from .parameters import CharacteristicProducts, TetherParameters
+from .quadrature import (
+    NodeDistribution,
+    cumulative_integration_matrix,
+    derivative_matrix,
+    node_positions,
+)
+
+Reading = Literal["paper", "consistent"]
+Array = NDArray
+
+#: Step of the complex-step derivative: exact to round-off for any step below ~1e-20.
+COMPLEX_STEP = 1e-30
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Model variants of the paper.
+
+    reading: "paper" takes the outer derivative d/ds in eqs. (14)-(15) with
+    respect to the stretched arc length, (1 + eps)^-1 d/ds0, as the paper
+    linearized it (Table 2); "consistent" takes d/ds0 with m per unit
+    unstretched length and drag per unit current length times (1 + eps), the
+    reading with an exact Jacobi integral.
+    massless_tether: Fig. 6 case 1, a straight massless spring to the subsatellite.
+    """
+
+    reading: Reading = "paper"
+    tether_aerodynamics: bool = True
+    subsatellite_aerodynamics: bool = True
+    damping: bool = True
+    massless_tether: bool = False
+
+    def __post_init__(self) -> None:
+        if self.reading not in ("paper", "consistent"):
+            raise ValueError(f"reading: unknown '{self.reading}' (paper or consistent)")
+
+
+@dataclass(frozen=True)
+class Discretization:
+    """N nodes, stencils of L adjacent nodes (None: L = N, global), node distribution.
+
+    The default, global Lagrange polynomials on Chebyshev-Gauss-Lobatto nodes, is free of the
+    spurious modes that local stencils (L = 3, 5) produce in the collocated flux form: twins of
+    the physical modes from odd-even decoupling, and on uniform nodes with L >= 5 a growing
+    high-frequency mode from the one-sided end stencils.  L = 3, 5 remain available to
+    reproduce the paper's discretization.
+    """
+
+    nodes: int = 20
+    stencil: int | None = None
+    distribution: NodeDistribution = "chebyshev"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.nodes, bool) or not isinstance(self.nodes, int) or not 3 <= self.nodes <= 400:
+            raise ValueError(f"nodes: N must be an integer in [3, 400], got {self.nodes!r}")
+        if self.stencil is not None and (
+            isinstance(self.stencil, bool) or not isinstance(self.stencil, int) or not 3 <= self.stencil <= self.nodes
+        ):
+            raise ValueError(f"stencil: L must be an integer in [3, N={self.nodes}], got {self.stencil!r}")
+        node_positions(3, self.distribution)  # validates the name
+
+    @property
+    def stencil_size(self) -> int:
+        """L, the number of adjacent nodes per derivative."""
+        return self.nodes if self.stencil is None else self.stencil
+
+
+@dataclass
+class TetherModel:
+    """Eqs. (14)-(18) with boundary conditions (5) and (17), discretized by differential quadrature."""
+
+    parameters: TetherParameters = field(default_factory=TetherParameters)
+    discretization: Discretization = field(default_factory=Discretization)
+    options: ModelOptions = field(default_factory=ModelOptions)
+    atmosphere: Atmosphere = field(default_factory=TabulatedAtmosphere.ussa1976)
+
+    def __post_init__(self) -> None:
+        d = self.discretization
+        self.products: CharacteristicProducts = self.parameters.products()
+        self.s0 = node_positions(d.nodes, d.distribution)
+        if self.options.massless_tether:
+            self.moving_nodes = 1
+            self._d_free = self._c = self._d_interior = np.zeros((0, 0))
+        else:
+            self.moving_nodes = d.nodes - 1
+            dmat = derivative_matrix(self.s0, d.stencil_size)
+            self._d_free = dmat[:, 1:]  # node 1 is fixed at the origin
+            self._d_interior = dmat[1:-1]
+            self._c = cumulative_integration_matrix(self.s0, d.stencil_size)
+        self._s0_free = self.s0[-self.moving_nodes :]
+        if not self.options.massless_tether:
+            self._weights = self._c[-1].copy()
+            if self.options.reading == "consistent" and (d.stencil_size != d.nodes or d.distribution != "chebyshev"):
+                raise ValueError(
+                    "discretization: the consistent reading is discretized in weak form, which needs "
+                    "the global stencil (L = N) on chebyshev nodes (local stencils decouple odd and even "
+                    "nodes there, and uniform global weights are not positive)"
+                )
+            self._node_mass = self._weights[1:].copy()
+            self._node_mass[-1] += 1.0 / self.products.Pi_M
+        self.state_size = 4 * self.moving_nodes
+        pi = self.products
+        p = self.parameters
+        self._tether_drag = pi.Pi_A if self.options.tether_aerodynamics else 0.0
+        self._tip_drag_coefficient = (
+            p.sea_level_density_kg_m3
+            * p.subsatellite_drag_coefficient
+            * p.subsatellite_area_m2
+            / (2 * p.linear_density_kg_m)
+            if self.options.subsatellite_aerodynamics
+            else 0.0
+        )  # Pi_A Pi_C, kept finite when C_d = 0
+        self._damping = pi.Pi_d if self.options.damping else 0.0
+
+    # ------------------------------------------------------------------ state layout
+    def split(self, state: Array) -> tuple[Array, Array, Array, Array]:
+        """(x, y, u, v) of the moving nodes, each (N-1,) or (N-1, k)."""
+        n = self.moving_nodes
+        return state[:n], state[n : 2 * n], state[2 * n : 3 * n], state[3 * n :]
+
+    def node_coordinates(self, state: Array) -> tuple[Array, Array]:
+        """x, y at all N nodes (node 1 included); a massless tether is drawn straight."""
+        x, y, _, _ = self.split(np.asarray(state))
+        if self.options.massless_tether:
+            return self.s0 * x[0], self.s0 * y[0]
+        zero = np.zeros((1, *x.shape[1:]), dtype=x.dtype)
+        return np.concatenate((zero, x)), np.concatenate((zero, y))
+
+    # ------------------------------------------------------------------ physics
+    def density(self, x: Array) -> Array:
+        """rho~ = g[Pi_l (1 - 1/Pi_R) - x~], eq. (16c): density over the sea-level reference."""
+        p = self.parameters
+        altitude_m = p.altitude_m - x * p.length_m
+        return self.atmosphere.density(altitude_m) / p.sea_level_density_kg_m3
+
+    def _relative_wind(self, x: Array, v: Array) -> Array:
+        """v~ - Pi_omega (Pi_l - x~): along-track velocity relative to the co-rotating air (eq. 9)."""
+        return v - self.products.Pi_omega * (self.products.Pi_l - x)
+
+    def _tension_field(self, state: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """eps and 1 + eps (eq. 18), tau~ = Pi_S eps + Pi_d sdot~ (eqs. 4, 14) and dr/ds0 at all N nodes."""
+        x, y, u, v = self.split(state)
+        # dx/ds0 = 1 + D(x - s0): the strain is formed from the displacement off the unstretched
+        # vertical, so round-off in eps is relative to eps rather than to 1.
+        dxs = self._d_free @ (x - self._s0_free.reshape(self._s0_free.shape + (1,) * (x.ndim - 1)))
+        xs = 1.0 + dxs
+        ys = self._d_free @ y
+        stretch = np.sqrt(xs * xs + ys * ys)
+        strain = (dxs * (2.0 + dxs) + ys * ys) / (stretch + 1.0)
+        tension = self.products.Pi_S * strain
+        if self._damping:
+            strain_rate = (xs * (self._d_free @ u) + ys * (self._d_free @ v)) / stretch
+            tension = tension + self._damping * (self._c @ strain_rate)
+        return strain, stretch, tension, xs, ys
+
+    def rhs(self, t: float, state: Array) -> Array:
+        """d xi / dt, eqs. (14)-(17); autonomous (t is accepted for solver interfaces)."""
+        if self.options.massless_tether:
+            return self._rhs_massless(state)
+        if self.options.reading == "paper":
+            return self._rhs_collocation(state)
+        return self._rhs_weak(state)
+
+    def _rhs_collocation(self, state: Array) -> Array:
+        """The paper's reading, collocated at the nodes (section III): eqs. (14)-(15) at nodes
+        2..N-1 with d/ds = (1 + eps)^-1 d/ds0, the free-end condition (17) at node N."""
+        pi = self.products
+        x, _, u, v = self.split(state)
+        _, stretch, tension, xs, ys = self._tension_field(state)
+        fx = tension * xs / stretch  # tau dx/ds
+        fy = tension * ys / stretch
+        ax = 2.0 * v + 3.0 * x
+        ay = -2.0 * u
+        ax[:-1] += (self._d_interior @ fx) / stretch[1:-1]
+        ay[:-1] += (self._d_interior @ fy) / stretch[1:-1]
+        if self._tether_drag:
+            ay[:-1] += self._tether_drag_y(x[:-1], u[:-1], v[:-1], xs[1:-1] / stretch[1:-1])
+        tip_x, tip_y = self._tip_drag(x, u, v)
+        ax[-1] += pi.Pi_M * (tip_x - fx[-1])
+        ay[-1] += pi.Pi_M * (tip_y - fy[-1])
+        return np.concatenate((u, v, ax, ay))
+
+    def _rhs_weak(self, state: Array) -> Array:
+        """The consistent reading in the weak (variational) form of the same quadrature.
+
+        With node masses M_i = w_i (and w_N + 1/Pi_M at the subsatellite), the elastic force on
+        node i is -(D^T W tau dr/ds)_i, the gradient of the discrete strain energy
+        sum_k w_k Pi_S eps_k^2 / 2; the free-end condition (17) is its boundary term.  The
+        discrete system is then Lagrangian: without drag and damping it conserves its Jacobi
+        integral exactly and its linearization has a purely imaginary spectrum.
+        """
+        x, _, u, v = self.split(state)
+        _, stretch, tension, xs, ys = self._tension_field(state)
+        w = self._weights
+        w = w.reshape(w.shape + (1,) * (x.ndim - 1))
+        force_x = -(self._d_free.T @ (w * tension * xs / stretch))
+        force_y = -(self._d_free.T @ (w * tension * ys / stretch))
+        if self._tether_drag:
+            force_y += w[1:] * self._tether_drag_y(x, u, v, xs[1:])  # drag per unit current length x (1 + eps)
+        tip_x, tip_y = self._tip_drag(x, u, v)
+        force_x[-1] += tip_x
+        force_y[-1] += tip_y
+        mass = self._node_mass.reshape(self._node_mass.shape + (1,) * (x.ndim - 1))
+        ax = 2.0 * v + 3.0 * x + force_x / mass
+        ay = -2.0 * u + force_y / mass
+        return np.concatenate((u, v, ax, ay))
+
+    def _tether_drag_y(self, x: Array, u: Array, v: Array, normal: Array) -> Array:
+        """Y~ of eq. (16a), -Pi_A (dx/ds) rho~ V~ [v~ - Pi_omega (Pi_l - x~)], with C_x = 0 (eq. 13)."""
+        wind = self._relative_wind(x, v)
+        speed = np.sqrt(wind * wind + u * u)
+        return -self._tether_drag * normal * self.density(x) * speed * wind
+
+    def _tip_drag(self, x: Array, u: Array, v: Array) -> tuple[Array | float, Array | float]:
+        """X~_l, Y~_l of eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l))."""
+        if not self._tip_drag_coefficient:
+            return 0.0, 0.0
+        wind = self._relative_wind(x[-1], v[-1])
+        speed = np.sqrt(wind * wind + u[-1] * u[-1])
+        k = self._tip_drag_coefficient * self.density(x[-1]) * speed
+        return -k * u[-1], -k * wind
+
+    def _rhs_massless(self, state: Array) -> Array:
+        """Fig. 6 case 1: straight massless spring-dashpot, tau = EA (|r_l|/l0 - 1) + c d|r_l|/dt."""
+        x, y, u, v = self.split(state)
+        length = np.sqrt(x * x + y * y)
+        pi = self.products
+        tension_over_mass = pi.Pi_M * pi.Pi_S * (length - 1.0)  # tau/(M omega^2 l0)
+        if self._damping:
+            tension_over_mass = tension_over_mass + pi.Pi_M * self._damping * (x * u + y * v) / length
+        tip_x, tip_y = self._tip_drag(x, u, v)
+        ax = 2.0 * v + 3.0 * x + pi.Pi_M * tip_x - tension_over_mass * x / length
+        ay = -2.0 * u + pi.Pi_M * tip_y - tension_over_mass * y / length
+        return np.concatenate((u, v, ax, ay))
+
+    # ------------------------------------------------------------------ derivatives
+    def jacobian(self, state: Array) -> Array:
+        """Exact d rhs / d xi by complex step (every operation of rhs is analytic)."""
+        n = self.state_size
+        batch = np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * np.eye(n)
+        return np.imag(self.rhs(0.0, batch)) / COMPLEX_STEP
+
+    # ------------------------------------------------------------------ outputs
+    def tension(self, state: Array) -> Array:
+        """tau~ at all N nodes (dimensionless, units m omega^2 l0^2)."""
+        if self.options.massless_tether:
+            x, y, u, v = self.split(state)
+            length = np.sqrt(x * x + y * y)
+            tau = self.products.Pi_S * (length - 1.0)
+            if self._damping:
+                tau = tau + self._damping * (x * u + y * v) / length
+            return np.full(self.s0.shape, tau[0])
+        return self._tension_field(state)[2]
+
+    def strain(self, state: Array) -> Array:
+        """eps at all N nodes, eq. (18)."""
+        if self.options.massless_tether:
+            x, y, _, _ = self.split(state)
+            return np.full(self.s0.shape, np.sqrt(x[0] ** 2 + y[0] ** 2) - 1.0)
+        return self._tension_field(state)[0]
+
+    def stretched_length(self, state: Array) -> float:
+        """l/l0 = int (1 + eps) ds0, eq. (3) at the free end."""
+        if self.options.massless_tether:
+            x, y, _, _ = self.split(state)
+            return float(np.hypot(x[0], y[0]))
+        return float(self._weights @ (1.0 + self.strain(state)))
+
+    def jacobi_integral(self, state: Array) -> float:
+        """Jacobi integral of the consistent reading (units m omega^2 l0^3).
+
+        H = int [(u^2 + v^2)/2 - 3x^2/2 + Pi_S eps^2/2] ds0 + [(u_l^2 + v_l^2)/2 - 3x_l^2/2] / Pi_M,
+        conserved without drag and damping.
+        """
+        x, y, u, v = self.split(np.asarray(state))
+        pi = self.products
+        tip = (0.5 * (u[-1] ** 2 + v[-1] ** 2) - 1.5 * x[-1] ** 2) / pi.Pi_M
+        if self.options.massless_tether:
+            length = np.sqrt(x[0] ** 2 + y[0] ** 2)
+            return float(tip + 0.5 * pi.Pi_S * (length - 1.0) ** 2)
+        eps = self.strain(state)
+        weights = self._weights
+        density = 0.5 * (u * u + v * v) - 1.5 * x * x
+        return float(weights[1:] @ density + 0.5 * pi.Pi_S * (weights @ (eps * eps)) + tip)

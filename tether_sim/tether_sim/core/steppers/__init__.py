@@ -1,0 +1,58 @@
+"""Time steppers for the discretized model, all behind the `Stepper` contract of `base`."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..model import TetherModel
+from .base import FixedStepStepper, IntegrationError, Stepper
+from .rational_runge_kutta import RationalRungeKutta
+from .runge_kutta4 import RungeKutta4
+from .scipy_solver import SCIPY_METHODS, ScipyStepper
+
+FIXED_STEP = {"rational_rk": RationalRungeKutta, "rk4": RungeKutta4}
+INTEGRATORS = tuple(FIXED_STEP) + tuple(SCIPY_METHODS)
+
+#: Stability interval of classical RK4 on the imaginary axis, 2 sqrt(2).
+RK4_IMAGINARY_LIMIT = 2.0 * np.sqrt(2.0)
+
+
+def stable_step(model: TetherModel, state: NDArray[np.float64], fraction: float = 0.5) -> float:
+    """A fixed step (dimensionless time): fraction * 2 sqrt(2) / spectral radius of the Jacobian at state."""
+    radius = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(state)))))
+    return fraction * RK4_IMAGINARY_LIMIT / radius
+
+
+def make_stepper(
+    integrator: str,
+    model: TetherModel,
+    y0: NDArray[np.float64],
+    t0: float = 0.0,
+    step_size: float | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+) -> Stepper:
+    """A stepper by name (see INTEGRATORS) for the model's dimensionless equations."""
+    if integrator in FIXED_STEP:
+        method = FIXED_STEP[integrator]
+        h = stable_step(model, y0, method.default_step_fraction) if step_size is None else step_size
+        return method(model.rhs, t0, y0, h)
+    if integrator in SCIPY_METHODS:
+        return ScipyStepper(
+            integrator, model.rhs, t0, y0, rtol=rtol, atol=atol, jacobian=lambda t, y: model.jacobian(y)
+        )
+    raise ValueError(f"integrator: unknown '{integrator}' (one of {', '.join(INTEGRATORS)})")
+
+
+__all__ = [
+    "INTEGRATORS",
+    "FixedStepStepper",
+    "IntegrationError",
+    "RationalRungeKutta",
+    "RungeKutta4",
+    "ScipyStepper",
+    "Stepper",
+    "make_stepper",
+    "stable_step",
+]

@@ -1,0 +1,108 @@
+"""The stepper contract, after scipy.integrate's OdeSolver.
+
+A stepper integrates y' = fun(t, y) from (t0, y0).  `step()` takes one
+internal step and updates `t`, `y`, `status`; `advance_to(t)` returns the
+state at exactly time t (landing on it, or interpolating inside the last
+step) and never goes backwards.  A ROS timer drives either one.  Physics
+lives only in `fun`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+Status = Literal["running", "failed"]
+RhsFunction = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
+
+
+class IntegrationError(RuntimeError):
+    """The integration cannot go on: a non-finite state, or the method gave up."""
+
+
+class Stepper(ABC):
+    """Base class: t, y, status, nfev, and the two ways to move forward."""
+
+    #: Name used in configuration files and on the command line.
+    name: str = ""
+
+    def __init__(self, fun: RhsFunction, t0: float, y0: NDArray[np.float64]) -> None:
+        y0 = np.array(y0, dtype=float)
+        if y0.ndim != 1 or not np.all(np.isfinite(y0)):
+            raise ValueError("y0: initial state must be a finite 1-D array")
+        self._fun = fun
+        self.t = float(t0)
+        self.y = y0
+        self.status: Status = "running"
+        self.message = ""
+        self.nfev = 0
+        self.nsteps = 0
+        self._t_output = self.t
+
+    def fun(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        self.nfev += 1
+        return self._fun(t, y)
+
+    def step(self) -> None:
+        """Take one internal step; a non-finite result marks the stepper failed and raises."""
+        if self.status != "running":
+            raise IntegrationError(f"{self.name}: cannot step a {self.status} integration ({self.message})")
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
+            self._step_impl(np.inf)
+        self._check()
+
+    def advance_to(self, t: float) -> NDArray[np.float64]:
+        """State at time t >= self.t."""
+        if t < self._t_output - 1e-12 * max(1.0, abs(self._t_output)):
+            raise ValueError(f"advance_to: t = {t} is before the last output time {self._t_output}")
+        self._t_output = t
+        while self.t < t and self.status == "running":
+            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
+                self._step_impl(t)
+            self._check()
+        if self.status != "running":
+            raise IntegrationError(f"{self.name}: {self.message}")
+        return self._state_at(t)
+
+    def _check(self) -> None:
+        self.nsteps += 1
+        if not np.all(np.isfinite(self.y)):
+            self.status = "failed"
+            self.message = f"non-finite state at t = {self.t:.6g} after {self.nsteps} steps (step too large?)"
+            raise IntegrationError(f"{self.name}: {self.message}")
+
+    @abstractmethod
+    def _step_impl(self, t_limit: float) -> None:
+        """Advance self.t, self.y by one step, not beyond t_limit when the method lands exactly."""
+
+    def _state_at(self, t: float) -> NDArray[np.float64]:
+        """State at t in the last step; fixed-step methods land on t, so this is y."""
+        return self.y.copy()
+
+
+class FixedStepStepper(Stepper):
+    """Explicit one-step methods with a fixed step h (the last step before a target is shortened)."""
+
+    #: Default step as a fraction of 2 sqrt(2) / spectral radius (measured stable and accurate).
+    default_step_fraction = 0.5
+
+    def __init__(self, fun: RhsFunction, t0: float, y0: NDArray[np.float64], step_size: float) -> None:
+        super().__init__(fun, t0, y0)
+        if not (np.isfinite(step_size) and step_size > 0):
+            raise ValueError(f"step_size: must be finite and > 0, got {step_size!r}")
+        self.step_size = float(step_size)
+
+    def _step_impl(self, t_limit: float) -> None:
+        remaining = t_limit - self.t
+        lands = remaining <= self.step_size * (1.0 + 1e-9)
+        h = remaining if lands else self.step_size
+        self.y = self._advance(self.t, self.y, h)
+        self.t = t_limit if lands else self.t + h
+
+    @abstractmethod
+    def _advance(self, t: float, y: NDArray[np.float64], h: float) -> NDArray[np.float64]:
+        """One step of length h from (t, y)."""
