@@ -1,13 +1,23 @@
 #!/usr/bin/env bash
-# Sets up .venv from the pinned lists and installs the packages as ament_python lays them out
-# (share/ament_index marker and package.xml included). Safe to run again: it reinstalls the packages.
+# Sets up the virtual environment from the pinned lists, builds the rosidl interface package
+# tether_msgs into it (scripts/build_interfaces.sh) and installs the ament_python packages as
+# ament_python lays them out (share/ament_index marker and package.xml included).
+# Safe to run again: the pinned lists are installed and tether_msgs is rebuilt only when they or its
+# sources changed; the ament_python packages are reinstalled every time.
+#
+#   PYTHON=python3.11 VENV=.venv bash scripts/setup.sh      (both optional, these are the defaults)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON=${PYTHON:-python3}
-VENV=.venv
+VENV=${VENV:-.venv}
 
 if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
+fi
+# One set-up at a time per venv (concurrent pip installs into one prefix corrupt it).
+if command -v flock >/dev/null; then
+  exec 9> "$VENV/.setup.lock"
+  flock 9
 fi
 stamp="$VENV/.requirements.sha256"
 wanted=$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)
@@ -15,5 +25,6 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$wanted" ]; then
   "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
   echo "$wanted" > "$stamp"
 fi
+bash scripts/build_interfaces.sh "$VENV"
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
   --force-reinstall ./tether_sim ./tether_analysis ./tether_msgs_py

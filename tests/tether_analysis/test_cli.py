@@ -100,3 +100,57 @@ def test_help_everywhere():
     for args in ([], ["equilibrium"], ["simulate"]):
         result = run(*args, "--help")
         assert result.returncode == 0 and "usage: tether" in result.stdout
+
+
+def test_eigen_json_contract():
+    result = run("eigen", "--length-km", "80", "--mass-kg", "1000", "--modes", "5", "--json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert isinstance(data["stable"], bool) and data["stable"] is False  # Table 3: 80 km / 1000 kg grows
+    assert len(data["modes"]) == 5
+    for mode in data["modes"]:
+        assert set(mode) == {"real", "imag", "kind"}
+        assert mode["kind"] in ("pendular", "longitudinal", "transverse")
+    imags = [m["imag"] for m in data["modes"]]
+    assert imags == sorted(imags) and imags[0] >= 0
+    assert data["modes"][0]["imag"] == pytest.approx(2.03e-3, rel=0.01)
+    assert set(data["equilibrium"]) == {"x_l_m", "y_l_m", "tension_shuttle_N", "tension_subsatellite_N"}
+
+
+def test_eigen_human_output_and_bad_modes(tmp_path):
+    result = run("eigen", "--length-km", "40", "--mass-kg", "250", "--damping", "2")
+    assert result.returncode == 0 and "stable" in result.stdout and "longitudinal" in result.stdout
+    bad = run("eigen", "--modes", "0")
+    assert bad.returncode == 2 and bad.stderr.startswith("tether: error: --modes")
+
+
+def test_map_writes_csv_and_plot(tmp_path):
+    out, plot = tmp_path / "map.csv", tmp_path / "map.png"
+    result = run(
+        "map",
+        "--length-km",
+        "30:90:3",
+        "--mass-kg",
+        "250:1000:3",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+        "--plot",
+        str(plot),
+    )
+    assert result.returncode == 0, result.stderr
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert data.size == 9 and np.all(np.isfinite(data["first_real_1_s"]))
+    assert plot.stat().st_size > 10_000
+    assert run("map", "--length-km", "0:1:x", "--mass-kg", "100").returncode == 2
+
+
+def test_paper_quick_writes_tables_and_figures(tmp_path):
+    result = run("paper", "--out", str(tmp_path), "--quick", "--jobs", "2")
+    assert result.returncode == 0, result.stderr
+    for name in ("table3.md", "table3.csv", "table4.md", "table4.csv", "deviations.md"):
+        assert (tmp_path / name).stat().st_size > 100
+    for k in range(2, 9):
+        assert list(tmp_path.glob(f"fig{k}_*.png")), k
+    assert "Table 3" in result.stdout and "Fig. 8" in result.stdout

@@ -1,7 +1,10 @@
 """The `tether` command line: the model and its analysis for researchers, SI units in flags.
 
     tether equilibrium --length-km L --mass-kg M [...] [--json]
+    tether eigen --length-km L --mass-kg M [--modes K] [...] [--json]
     tether simulate --length-km L --mass-kg M --duration-s T [--perturb KIND=A,B] [--out FILE]
+    tether map --length-km A:B:K --mass-kg A:B:K [--variant V] [--out FILE.csv] [--plot FILE.png]
+    tether paper --out DIR
 
 Bad arguments exit with status 2 and one line `tether: error: <reason>`.
 """
@@ -18,6 +21,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from tether_analysis.core import analyse, stability_map, stability_summary
 from tether_sim.core import (
     INTEGRATORS,
     Discretization,
@@ -160,7 +164,7 @@ def _describe(model: TetherModel) -> dict[str, Any]:
     d = model.discretization
     return {
         "parameters": model.parameters.to_dict(),
-        "discretization": {"nodes": d.nodes, "stencil": d.stencil, "distribution": d.distribution},
+        "discretization": {"nodes": d.nodes, "stencil": d.stencil_size, "distribution": d.distribution},
         "options": dict(vars(model.options)),
         "orbit_rate_rad_s": model.parameters.orbit_rate_rad_s,
     }
@@ -251,6 +255,99 @@ def _write_history(path: Path, history: Any) -> None:
         raise CliError(f"--out: unknown format {path.suffix!r} (use .csv or .npz)")
 
 
+def cmd_eigen(args: argparse.Namespace) -> int:
+    if args.modes <= 0:
+        raise CliError(f"--modes: must be > 0, got {args.modes}")
+    model = build_model(args)
+    try:
+        result = analyse(model, modes=args.modes)
+    except EquilibriumError as error:
+        raise CliError(str(error)) from None
+    summary = stability_summary(result)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    verdict = "stable" if result.stable else "UNSTABLE"
+    print(f"l0 = {args.length_km:g} km, M = {args.mass_kg:g} kg, c = {args.damping:g} kg/s: {verdict}")
+    print(f"  {'mode':>4}  {'n [1/s]':>11}  {'phi [rad/s]':>11}  {'period [s]':>10}  kind")
+    for k, mode in enumerate(result.modes, 1):
+        period = 2 * math.pi / mode.imag_rad_s if mode.imag_rad_s > 0 else math.inf
+        note = "" if mode.resolved else "  (not resolved at this N)"
+        print(f"  {k:>4}  {mode.real_1_s:>+11.3e}  {mode.imag_rad_s:>11.4e}  {period:>10.1f}  {mode.kind}{note}")
+    _print_table("equilibrium", summary["equilibrium"])  # type: ignore[arg-type]
+    return 0
+
+
+def _grid(text: str, name: str) -> np.ndarray:
+    """A:B:K (K evenly spaced values from A to B) or a single value."""
+    parts = text.split(":")
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise CliError(f"{name}: expected A:B:K or a number, got {text!r}") from None
+    if len(parts) == 1:
+        grid = np.array(values)
+    elif len(parts) == 3 and values[2] == int(values[2]) and values[2] >= 2:
+        grid = np.linspace(values[0], values[1], int(values[2]))
+    else:
+        raise CliError(f"{name}: expected A:B:K with K >= 2 an integer, got {text!r}")
+    if not np.all(np.isfinite(grid)) or np.any(grid <= 0):
+        raise CliError(f"{name}: values must be finite and > 0, got {text!r}")
+    return grid
+
+
+VARIANTS = {
+    "full": ModelOptions(),
+    "no_tether_drag": ModelOptions(tether_aerodynamics=False),
+    "massless": ModelOptions(massless_tether=True, tether_aerodynamics=False),
+}
+
+
+def _progress(done: int, total: int) -> None:
+    if done == total or done % max(1, total // 20) == 0:
+        bar = "#" * (30 * done // total)
+        print(f"\r[{bar:<30}] {done}/{total}", end="\n" if done == total else "", file=sys.stderr, flush=True)
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    lengths = _grid(args.length_km, "--length-km") * 1e3
+    masses = _grid(args.mass_kg, "--mass-kg")
+    try:
+        base = TetherParameters(damping_kg_s=args.damping, length_m=float(lengths.max()))
+        grid = Discretization(args.nodes, args.stencil, args.distribution)
+    except (ParameterError, ValueError) as error:
+        raise CliError(str(error)) from None
+    result = stability_map(lengths, masses, base, grid, VARIANTS[args.variant], jobs=args.jobs, progress=_progress)
+    rows = [
+        (l0, m, l0 / base.orbit_radius_m, base.linear_density_kg_m * base.orbit_radius_m / m,
+         result.first_real_1_s[i, j], result.first_imag_rad_s[i, j], result.max_real_1_s[i, j])
+        for i, l0 in enumerate(lengths)
+        for j, m in enumerate(masses)
+    ]  # fmt: skip
+    header = "length_m,mass_kg,inv_Pi_l,Pi_M_Pi_l,first_real_1_s,first_imag_rad_s,max_real_1_s"
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(out, np.array(rows), delimiter=",", header=header, comments="", fmt="%.8g")
+        print(f"wrote {out}")
+    if args.plot:
+        from .paper.figures import plot_fig5
+
+        if len(lengths) < 2 or len(masses) < 2:
+            raise CliError("--plot: needs at least two lengths and two masses")
+        print(f"wrote {plot_fig5(result, Path(args.plot))}")
+    unstable = int(np.sum(result.max_real_1_s > 0))
+    print(f"{len(rows)} points, {unstable} unstable, {int(np.sum(np.isnan(result.first_real_1_s)))} failed")
+    return 0
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from .paper.report import regenerate
+
+    regenerate(Path(args.out), quick=args.quick, jobs=args.jobs)
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tether", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -259,6 +356,31 @@ def make_parser() -> argparse.ArgumentParser:
     _add_model_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_equilibrium)
+
+    p = sub.add_parser("eigen", help="stability of the equilibrium: eigenvalues and mode kinds (eqs. 23-24)")
+    _add_model_arguments(p)
+    p.add_argument("--modes", type=int, default=10, metavar="K", help="number of modes to list")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_eigen)
+
+    p = sub.add_parser("map", help="first-mode real part over a (length, mass) grid (Figs. 4-6)")
+    p.add_argument("--length-km", required=True, metavar="A:B:K", help="lengths [km]: A:B:K or one value")
+    p.add_argument("--mass-kg", required=True, metavar="A:B:K", help="masses [kg]: A:B:K or one value")
+    p.add_argument("--damping", type=_finite_float, default=0.0, metavar="KG_PER_S", help="tether damping c [kg/s]")
+    p.add_argument("--variant", choices=tuple(VARIANTS), default="full", help="model (Fig. 6 cases 3, 2, 1)")
+    p.add_argument("--nodes", type=_positive_int, default=16, metavar="N", help="number of nodes N")
+    p.add_argument("--stencil", type=_positive_int, default=None, metavar="L", help="adjacent nodes L (default N)")
+    p.add_argument("--distribution", choices=("uniform", "chebyshev"), default="chebyshev")
+    p.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--out", help="write the grid as CSV")
+    p.add_argument("--plot", help="write iso-n lines (Fig. 5 style) as PNG")
+    p.set_defaults(handler=cmd_map)
+
+    p = sub.add_parser("paper", help="regenerate Tables 3-4 and Figs. 2-8 with the deviations from the paper")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--quick", action="store_true", help="coarser grids and shorter runs (a smoke test)")
+    p.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
+    p.set_defaults(handler=cmd_paper)
 
     p = sub.add_parser("simulate", help="nonlinear time history from a perturbed equilibrium")
     _add_model_arguments(p)

@@ -13,6 +13,7 @@ and every method also accepts a batch of states as the columns of a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -87,6 +88,16 @@ class Discretization:
         return self.nodes if self.stencil is None else self.stencil
 
 
+@lru_cache(maxsize=32)
+def grid_operators(nodes: int, stencil: int, distribution: NodeDistribution) -> tuple[Array, Array, Array]:
+    """s0, the DQ derivative matrix D and the cumulative integration matrix C (read-only, cached)."""
+    s0 = node_positions(nodes, distribution)
+    operators = (s0, derivative_matrix(s0, stencil), cumulative_integration_matrix(s0, stencil))
+    for a in operators:
+        a.setflags(write=False)
+    return operators
+
+
 @dataclass
 class TetherModel:
     """Eqs. (14)-(18) with boundary conditions (5) and (17), discretized by differential quadrature."""
@@ -99,32 +110,33 @@ class TetherModel:
     def __post_init__(self) -> None:
         d = self.discretization
         self.products: CharacteristicProducts = self.parameters.products()
-        self.s0 = node_positions(d.nodes, d.distribution)
+        operators = grid_operators(d.nodes, d.stencil_size, d.distribution)
+        self.s0, self.derivative_matrix, self.cumulative_matrix = operators
         if self.options.massless_tether:
             self.moving_nodes = 1
-            self._d_free = self._c = self._d_interior = np.zeros((0, 0))
+            self._d_free = self._d_interior = np.zeros((0, 0))
         else:
             self.moving_nodes = d.nodes - 1
-            dmat = derivative_matrix(self.s0, d.stencil_size)
-            self._d_free = dmat[:, 1:]  # node 1 is fixed at the origin
-            self._d_interior = dmat[1:-1]
-            self._c = cumulative_integration_matrix(self.s0, d.stencil_size)
+            self._d_free = self.derivative_matrix[:, 1:]  # node 1 is fixed at the origin
+            self._d_interior = self.derivative_matrix[1:-1]
         self._s0_free = self.s0[-self.moving_nodes :]
-        if not self.options.massless_tether:
-            self._weights = self._c[-1].copy()
+        self.quadrature_weights = self.cumulative_matrix[-1]
+        if self.options.massless_tether:
+            self.node_masses = np.array([1.0 / self.products.Pi_M])
+        else:
             if self.options.reading == "consistent" and (d.stencil_size != d.nodes or d.distribution != "chebyshev"):
                 raise ValueError(
                     "discretization: the consistent reading is discretized in weak form, which needs "
                     "the global stencil (L = N) on chebyshev nodes (local stencils decouple odd and even "
                     "nodes there, and uniform global weights are not positive)"
                 )
-            self._node_mass = self._weights[1:].copy()
-            self._node_mass[-1] += 1.0 / self.products.Pi_M
+            self.node_masses = self.quadrature_weights[1:].copy()
+            self.node_masses[-1] += 1.0 / self.products.Pi_M
         self.state_size = 4 * self.moving_nodes
         pi = self.products
         p = self.parameters
         self._tether_drag = pi.Pi_A if self.options.tether_aerodynamics else 0.0
-        self._tip_drag_coefficient = (
+        self.tip_drag_coefficient = (
             p.sea_level_density_kg_m3
             * p.subsatellite_drag_coefficient
             * p.subsatellite_area_m2
@@ -172,7 +184,7 @@ class TetherModel:
         tension = self.products.Pi_S * strain
         if self._damping:
             strain_rate = (xs * (self._d_free @ u) + ys * (self._d_free @ v)) / stretch
-            tension = tension + self._damping * (self._c @ strain_rate)
+            tension = tension + self._damping * (self.cumulative_matrix @ strain_rate)
         return strain, stretch, tension, xs, ys
 
     def rhs(self, t: float, state: Array) -> Array:
@@ -213,7 +225,7 @@ class TetherModel:
         """
         x, _, u, v = self.split(state)
         _, stretch, tension, xs, ys = self._tension_field(state)
-        w = self._weights
+        w = self.quadrature_weights
         w = w.reshape(w.shape + (1,) * (x.ndim - 1))
         force_x = -(self._d_free.T @ (w * tension * xs / stretch))
         force_y = -(self._d_free.T @ (w * tension * ys / stretch))
@@ -222,7 +234,7 @@ class TetherModel:
         tip_x, tip_y = self._tip_drag(x, u, v)
         force_x[-1] += tip_x
         force_y[-1] += tip_y
-        mass = self._node_mass.reshape(self._node_mass.shape + (1,) * (x.ndim - 1))
+        mass = self.node_masses.reshape(self.node_masses.shape + (1,) * (x.ndim - 1))
         ax = 2.0 * v + 3.0 * x + force_x / mass
         ay = -2.0 * u + force_y / mass
         return np.concatenate((u, v, ax, ay))
@@ -235,11 +247,11 @@ class TetherModel:
 
     def _tip_drag(self, x: Array, u: Array, v: Array) -> tuple[Array | float, Array | float]:
         """X~_l, Y~_l of eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l))."""
-        if not self._tip_drag_coefficient:
+        if not self.tip_drag_coefficient:
             return 0.0, 0.0
         wind = self._relative_wind(x[-1], v[-1])
         speed = np.sqrt(wind * wind + u[-1] * u[-1])
-        k = self._tip_drag_coefficient * self.density(x[-1]) * speed
+        k = self.tip_drag_coefficient * self.density(x[-1]) * speed
         return -k * u[-1], -k * wind
 
     def _rhs_massless(self, state: Array) -> Array:
@@ -286,7 +298,7 @@ class TetherModel:
         if self.options.massless_tether:
             x, y, _, _ = self.split(state)
             return float(np.hypot(x[0], y[0]))
-        return float(self._weights @ (1.0 + self.strain(state)))
+        return float(self.quadrature_weights @ (1.0 + self.strain(state)))
 
     def jacobi_integral(self, state: Array) -> float:
         """Jacobi integral of the consistent reading (units m omega^2 l0^3).
@@ -301,6 +313,6 @@ class TetherModel:
             length = np.sqrt(x[0] ** 2 + y[0] ** 2)
             return float(tip + 0.5 * pi.Pi_S * (length - 1.0) ** 2)
         eps = self.strain(state)
-        weights = self._weights
+        weights = self.quadrature_weights
         density = 0.5 * (u * u + v * v) - 1.5 * x * x
         return float(weights[1:] @ density + 0.5 * pi.Pi_S * (weights @ (eps * eps)) + tip)

@@ -1,0 +1,81 @@
+"""Linearization and eigenanalysis (eqs. 23-24) against the paper, closed forms and Table 2."""
+
+import numpy as np
+import pytest
+
+from tether_analysis.core import analyse, stability_summary
+from tether_analysis.core.table2 import table2_matrix
+from tether_sim.core import Discretization, ModelOptions, TetherModel, TetherParameters, solve_equilibrium
+
+
+def model(length_km=80.0, mass_kg=1000.0, damping=0.0, grid=None, **options):
+    p = TetherParameters(length_m=length_km * 1e3, subsatellite_mass_kg=mass_kg, damping_kg_s=damping)
+    return TetherModel(p, grid or Discretization(), ModelOptions(**options))
+
+
+@pytest.mark.parametrize("nodes", [12, 16, 24, 40])
+def test_mode_kinds_as_the_paper_finds_them_at_any_n(nodes):
+    """Section III: the third mode is predominantly longitudinal, the second, fourth and fifth transverse."""
+    kinds = [m.kind for m in analyse(model(grid=Discretization(nodes)), modes=5).modes]
+    assert kinds == ["pendular", "transverse", "longitudinal", "transverse", "transverse"]
+
+
+def test_shift_invert_finds_the_dense_modes():
+    m = model(damping=2.0)
+    dense = analyse(m, modes=5)
+    sparse = analyse(m, modes=5, method="shift-invert", shifts=(0.0,))
+    np.testing.assert_allclose(
+        [x.eigenvalue for x in sparse.modes], [x.eigenvalue for x in dense.modes], rtol=1e-9, atol=1e-12
+    )
+    assert [x.kind for x in sparse.modes] == [x.kind for x in dense.modes]
+
+
+def test_eigenvectors_are_unit_norm_with_a_real_largest_component():
+    for mode in analyse(model(), modes=3).modes:
+        assert np.linalg.norm(mode.vector) == pytest.approx(1.0)
+        big = mode.vector[np.argmax(np.abs(mode.vector))]
+        assert abs(big.imag) < 1e-12 and big.real > 0
+
+
+def test_dimensional_units():
+    result = analyse(model(), modes=1)
+    mode = result.modes[0]
+    w = result.equilibrium and TetherParameters().orbit_rate_rad_s
+    assert mode.imag_rad_s == pytest.approx(mode.eigenvalue.imag * w)
+    assert mode.real_1_s == pytest.approx(mode.eigenvalue.real * w)
+
+
+def test_undamped_drag_free_spectrum_is_neutral():
+    result = analyse(model(tether_aerodynamics=False, subsatellite_aerodynamics=False))
+    assert result.stable
+    assert all(m.resolved for m in result.modes[:10])
+
+
+def test_spurious_top_of_the_damped_spectrum_is_flagged_not_used():
+    """With c s-dot collocated, the highest modes grow (a discretization artefact, rising with N);
+    they fail the resolution check and the verdict follows the resolved modes."""
+    result = analyse(model(40.0, 250.0, damping=2.0, grid=Discretization(24)))
+    assert result.max_real_unresolved_1_s > 0
+    assert result.stable
+    assert not result.modes[-1].resolved
+
+
+def test_table2_linearization_matches_the_exact_jacobian(report):
+    """The paper's Table 2, discretized with the same D and C, is the exact Jacobian; it differs
+    only where it expands d/ds(c s-dot dx/ds) by the product rule (damping), by discretization error."""
+    for damping, bound in ((0.0, 1e-12), (2.0, 1e-5)):
+        m = model(80.0, 250.0, damping=damping, grid=Discretization(16))
+        eq = solve_equilibrium(m)
+        jac = m.jacobian(eq.state)
+        diff = np.max(np.abs(table2_matrix(m, eq) - jac)) / np.max(np.abs(jac))
+        report(f"c = {damping:g} kg/s: max |A_Table2 - J| / max |J| = {diff:.2e}")
+        assert diff <= bound
+
+
+def test_json_summary_contract():
+    summary = stability_summary(analyse(model(), modes=4))
+    assert set(summary) >= {"stable", "modes", "equilibrium"}
+    assert set(summary["equilibrium"]) == {"x_l_m", "y_l_m", "tension_shuttle_N", "tension_subsatellite_N"}
+    imags = [m["imag"] for m in summary["modes"]]
+    assert imags == sorted(imags) and all(i >= 0 for i in imags)
+    assert {m["kind"] for m in summary["modes"]} <= {"pendular", "longitudinal", "transverse"}

@@ -1,0 +1,28 @@
+"""Numerical core of the tether analysis: no ROS imports.
+
+stability - linearization and eigenanalysis of the equilibrium (eqs. 23-24, Table 3)
+modes     - pendular / longitudinal / transverse identification, end-point components (Table 4)
+sweep     - stability maps over length and mass (Figs. 4-6)
+spectrum  - streaming spectra of unevenly arriving samples (Fig. 7, used live)
+"""
+
+from .modes import ModeKind, classify_mode, tip_components
+from .spectrum import NotReadyError, Peak, Spectrum, StreamingSpectrum
+from .stability import Mode, StabilityResult, analyse, stability_summary
+from .sweep import StabilityMap, stability_map
+
+__all__ = [
+    "Mode",
+    "ModeKind",
+    "NotReadyError",
+    "Peak",
+    "Spectrum",
+    "StabilityMap",
+    "StabilityResult",
+    "StreamingSpectrum",
+    "analyse",
+    "classify_mode",
+    "stability_map",
+    "stability_summary",
+    "tip_components",
+]

@@ -1,0 +1,66 @@
+# What a tethersim simulation runs with: the physical parameters, the discretization, the model
+# variant and the run settings. SI units throughout. Published latched on tether/config, and
+# embedded in every StabilityReport.
+
+# Name of the scenario this configuration came from (free text, empty when none).
+string scenario
+
+# --- Physical parameters (the paper's nomenclature in brackets) ---
+# Altitude of the Shuttle's circular equatorial orbit above the Earth's equatorial radius [R_B - R_E], m.
+float64 altitude_m
+# Unstretched tether length [l0], m.
+float64 length_m
+# Young's modulus of the tether material [E], Pa.
+float64 youngs_modulus_pa
+# Tether diameter [a]; the cross-section is pi a^2 / 4, m.
+float64 diameter_m
+# Tether mass per unstretched length [m], kg/m.
+float64 linear_density_kg_m
+# Drag coefficient of the tether, on its diameter [C_d], 1.
+float64 tether_drag_coefficient
+# Tether damping coefficient [c], acting on the rate of the stretched arc length (Pi_d = c / (m l0 omega)), kg/s.
+float64 damping_kg_s
+# Subsatellite mass [M], kg.
+float64 subsatellite_mass_kg
+# Drag coefficient of the subsatellite [C_D], 1.
+float64 subsatellite_drag_coefficient
+# Reference area of the subsatellite for its drag [S], m^2.
+float64 subsatellite_area_m2
+# Equatorial radius of the Earth [R_E], m.
+float64 earth_radius_m
+# Gravitational parameter of the Earth [mu], m^3/s^2.
+float64 gravitational_parameter_m3_s2
+# Rotation rate of the Earth and of the co-rotating atmosphere [Omega], rad/s.
+float64 earth_rotation_rate_rad_s
+# Atmospheric density at sea level [rho_1], kg/m^3.
+float64 sea_level_density_kg_m3
+
+# --- Discretization ---
+# Number of quadrature nodes along the tether [N], node 1 at the Shuttle, node N at the subsatellite.
+uint32 nodes
+# Number of adjacent nodes in each derivative stencil [L]; 0 = global (L = N).
+uint32 stencil
+# Node distribution along the unstretched tether: "chebyshev" (Chebyshev-Gauss-Lobatto) | "uniform".
+string distribution
+
+# --- Model ---
+# Reading of the outer derivative d/ds: "paper" (stretched arc length, as the paper linearized it)
+# | "consistent" (unstretched coordinate s0, weak form, exact Jacobi integral without drag and damping).
+string reading
+# Aerodynamic drag on the tether on (true) or off (false).
+bool tether_aerodynamics
+# Aerodynamic drag on the subsatellite on (true) or off (false).
+bool subsatellite_aerodynamics
+# Tether damping on (true) or off (false).
+bool damping
+# Massless straight tether (a spring-dashpot to the subsatellite) instead of the distributed tether.
+bool massless_tether
+
+# --- Run ---
+# Time integrator, a name of tether_sim.core.steppers.INTEGRATORS:
+# "rational_rk" | "rk4" | "radau" | "bdf" | "rk45" | "dop853".
+string integrator
+# Simulation seconds advanced per wall-clock second (1 = real time), 1.
+float64 rate_factor
+# Rate at which the simulation publishes its state, Hz.
+float64 publish_rate_hz

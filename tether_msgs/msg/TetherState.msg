@@ -1,0 +1,28 @@
+# The full state of the tether at one instant of simulation time, node by node. All arrays have one
+# entry per node, node 1 (index 0) at the Shuttle, the last one at the subsatellite.
+
+# stamp = simulation time; frame_id = the orbital frame: planar, rotating with the orbit, origin at
+# the Shuttle's centre of mass, x down the local vertical (towards the Earth), y opposite to the
+# orbital velocity.
+std_msgs/Header header
+
+# Unstretched coordinate of each node, measured along the tether from the Shuttle, m.
+float64[] s0
+# Position of each node along x (down the local vertical), m.
+float64[] x
+# Position of each node along y (opposite to the orbital velocity), m.
+float64[] y
+# Velocity of each node along x, relative to the rotating frame, m/s.
+float64[] u
+# Velocity of each node along y, relative to the rotating frame, m/s.
+float64[] v
+# Tether tension at each node, N.
+float64[] tension
+# Axial strain (stretch) of the tether at each node, 1.
+float64[] strain
+
+# Jacobi integral (energy in the rotating frame) of the discrete system, J; NaN when it is not
+# conserved (drag or damping on, or a reading without an exact integral).
+float64 jacobi_integral
+# Number of integrator steps taken since the start (or the last reset).
+uint64 step_count
