@@ -1,10 +1,17 @@
-"""Shared fixtures.  `report` collects measured numbers, printed in a summary section at the end."""
+"""Shared fixtures.  `report` collects measured numbers, printed in a summary section at the end.
+
+Every ROS 2 test runs on a private domain, discovering on loopback only, so runs never cross.
+"""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import pytest
+
+os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 _REPORTED: list[str] = []
 

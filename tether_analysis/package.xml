@@ -7,7 +7,11 @@
   <maintainer email="maintainers@tethersim.dev">tethersim maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>tether_msgs</exec_depend>
+  <exec_depend>tether_msgs_py</exec_depend>
   <exec_depend>tether_sim</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 

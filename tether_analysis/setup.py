@@ -9,8 +9,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"lib/{PACKAGE}", ["scripts/analysis"]),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "tether_sim"],
+    install_requires=["setuptools", "numpy", "scipy", "matplotlib", "tether_sim", "tether_msgs_py"],
     zip_safe=False,
     maintainer="tethersim maintainers",
     maintainer_email="maintainers@tethersim.dev",

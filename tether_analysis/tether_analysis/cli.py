@@ -5,6 +5,7 @@
     tether simulate --length-km L --mass-kg M --duration-s T [--perturb KIND=A,B] [--out FILE]
     tether map --length-km A:B:K --mass-kg A:B:K [--variant V] [--out FILE.csv] [--plot FILE.png]
     tether paper --out DIR
+    tether demo [--scenario NAME|FILE] [--sim-duration-s T] [--rate-factor F] [--out DIR] [--json]
 
 Bad arguments exit with status 2 and one line `tether: error: <reason>`.
 """
@@ -348,6 +349,33 @@ def cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import DemoError, run_demo
+
+    say = (lambda text: print(text, file=sys.stderr)) if args.json else print
+    try:
+        result = run_demo(
+            args.scenario, args.sim_duration_s, args.rate_factor, Path(args.out), Path(args.config_dir), log=say
+        )
+    except DemoError as error:
+        raise CliError(str(error)) from None
+    if args.json:
+        print(json.dumps(result.to_json()))
+        return 0
+    _print_table("equilibrium", result.equilibrium)
+    verdict = "stable" if result.stable else "UNSTABLE"
+    print(f"stability: {verdict}")
+    print(f"  {'mode':>4}  {'n [1/s]':>11}  {'phi [rad/s]':>11}  kind         nearest spectral peak (y_l)")
+    for k, mode in enumerate(result.modes[:6], 1):
+        peak = min(result.peaks_rad_s, key=lambda p: abs(p - mode["imag"])) if result.peaks_rad_s else math.nan
+        print(f"  {k:>4}  {mode['real']:>+11.3e}  {mode['imag']:>11.4e}  {mode['kind']:<12} {peak:.4e} rad/s")
+    print(f"simulated {result.sim_time_s:.0f} s in {result.wall_time_s:.1f} s of wall time")
+    print(f"recording: {result.bag}")
+    for topic, count in result.topics.items():
+        print(f"  {topic:<28} {count:>7} messages")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tether", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -381,6 +409,15 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="coarser grids and shorter runs (a smoke test)")
     p.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
     p.set_defaults(handler=cmd_paper)
+
+    p = sub.add_parser("demo", help="run sim, analysis and recorder as ROS 2 processes on one scenario")
+    p.add_argument("--scenario", default="paper_80km_1000kg", metavar="NAME|FILE", help="scenario name or file")
+    p.add_argument("--sim-duration-s", type=_finite_float, default=16000.0, help="simulated time [s]")
+    p.add_argument("--rate-factor", type=_finite_float, default=1000.0, help="simulated seconds per wall second")
+    p.add_argument("--out", default="out/demo", help="output folder (the bag goes in it)")
+    p.add_argument("--config-dir", default="config", help="where scenarios/NAME.yaml are looked up")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_demo)
 
     p = sub.add_parser("simulate", help="nonlinear time history from a perturbed equilibrium")
     _add_model_arguments(p)

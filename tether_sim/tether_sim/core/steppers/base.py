@@ -43,6 +43,11 @@ class Stepper(ABC):
         self.nsteps = 0
         self._t_output = self.t
 
+    @property
+    def output_time(self) -> float:
+        """Time of the last state returned by advance_to (the solver itself may be ahead)."""
+        return self._t_output
+
     def fun(self, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         self.nfev += 1
         return self._fun(t, y)

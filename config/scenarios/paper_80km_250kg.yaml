@@ -1,0 +1,16 @@
+# Paper case: l0 = 80 km, M = 250 kg (Table 3 rows 3-4, Fig. 2). A ROS 2 parameter file for the sim node:
+#   ros2 run tether_sim sim --ros-args --params-file config/scenarios/paper_80km_250kg.yaml
+# Unlisted parameters keep the paper's values (tether_sim/tether_sim/core/parameters.py).
+tether_sim:
+  ros__parameters:
+    scenario: paper_80km_250kg
+    length_m: 80000.0
+    subsatellite_mass_kg: 250.0
+    damping_kg_s: 0.0
+    nodes: 16
+    stencil: 0
+    integrator: rk4
+    rate_factor: 1.0
+    publish_rate_hz: 10.0
+    tip_velocity_m_s: [0.2, 0.5]
+    tip_displacement_m: [0.0, 0.0]

@@ -1,0 +1,16 @@
+# Paper case: l0 = 90 km, M = 1000 kg (Table 4). A ROS 2 parameter file for the sim node:
+#   ros2 run tether_sim sim --ros-args --params-file config/scenarios/paper_90km_1000kg.yaml
+# Unlisted parameters keep the paper's values (tether_sim/tether_sim/core/parameters.py).
+tether_sim:
+  ros__parameters:
+    scenario: paper_90km_1000kg
+    length_m: 90000.0
+    subsatellite_mass_kg: 1000.0
+    damping_kg_s: 0.0
+    nodes: 16
+    stencil: 0
+    integrator: rk4
+    rate_factor: 1.0
+    publish_rate_hz: 10.0
+    tip_velocity_m_s: [0.2, 0.5]
+    tip_displacement_m: [0.0, 0.0]

@@ -1,0 +1,130 @@
+"""The sim node in-process: topics, parameters (valid and rejected), services, sim time, blow-up."""
+
+import math
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+
+from tether_msgs.msg import TetherConfig, TetherState
+from tether_msgs_py import conversions, names
+from tether_msgs_py.qos import CLOCK_QOS, LATCHED_QOS, STREAM_QOS
+from tether_sim.nodes.sim import SimNode
+
+from ...ros.harness import Graph, call, wait_for
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def start_sim(graph, **overrides):
+    values = {"rate_factor": 200.0, "publish_rate_hz": 20.0, "nodes": 12, **overrides}
+    return graph.add(
+        SimNode(context=graph.context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    )
+
+
+def collect(graph, msg_type, topic, qos):
+    received = []
+    graph.node(f"listener_{len(graph.nodes)}").create_subscription(msg_type, topic, received.append, qos)
+    return received
+
+
+def test_publishes_state_markers_wrench_clock_and_latched_config(graph):
+    sim = start_sim(graph)
+    states = collect(graph, TetherState, names.STATE_TOPIC, STREAM_QOS)
+    clocks = collect(graph, Clock, names.CLOCK_TOPIC, CLOCK_QOS)
+    wait_for(lambda: len(states) >= 10 and len(clocks) >= 5, what="state and clock")
+    configs = collect(graph, TetherConfig, names.CONFIG_TOPIC, LATCHED_QOS)  # a late joiner
+    wait_for(lambda: configs, what="latched config")
+    assert configs[-1].length_m == 80e3 and configs[-1].nodes == 12
+    msg = states[-1]
+    state = conversions.state_from_msg(msg)
+    assert state["x"].size == 12 and np.all(np.isfinite(state["tension"]))
+    assert state["x"][0] == 0.0 and 81e3 < state["x"][-1] < 82e3
+    assert msg.header.frame_id == "tether_orbit"
+    times = [conversions.from_time(s.header.stamp) for s in states]
+    assert np.all(np.diff(times) > 0)
+    assert sim.runner.sim_time_s > 0
+
+
+def test_rejected_parameters_say_why_and_change_nothing(graph):
+    sim = start_sim(graph)
+    before = sim.runner.config
+    for name, value, reason in [
+        ("subsatellite_mass_kg", -5.0, "subsatellite_mass_kg: must be > 0"),
+        ("length_m", math.nan, "length_m: must be finite"),
+        ("length_m", 150e3, "reaches below 80 km"),
+        ("integrator", "euler", "integrator: must be one of"),
+        ("tip_velocity_m_s", [1.0], "tip_velocity_m_s"),
+        ("nodes", 2, "out of range"),
+    ]:
+        result = sim.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    result = sim.set_parameters_atomically([Parameter("reading", value="consistent"), Parameter("stencil", value=3)])
+    assert not result.successful and "global stencil" in result.reason
+    assert sim.runner.config == before
+    states = collect(graph, TetherState, names.STATE_TOPIC, STREAM_QOS)
+    wait_for(lambda: len(states) >= 3, what="the node still publishing")
+
+
+def test_valid_change_rebuilds_the_run_and_republishes_the_config(graph):
+    sim = start_sim(graph)
+    configs = collect(graph, TetherConfig, names.CONFIG_TOPIC, LATCHED_QOS)
+    wait_for(lambda: configs, what="config")
+    result = sim.set_parameters_atomically(
+        [Parameter("length_m", value=40e3), Parameter("subsatellite_mass_kg", value=250.0)]
+    )
+    assert result.successful, result.reason
+    wait_for(lambda: configs[-1].length_m == 40e3, what="new config")
+    assert sim.runner.equilibrium.tip_x * 40e3 == pytest.approx(40.1e3, rel=1e-2)
+    assert sim.set_parameters([Parameter("rate_factor", value=50.0)])[0].successful
+    assert sim.runner.config.rate_factor == 50.0
+
+
+def test_pause_resume_and_reset(graph):
+    sim = start_sim(graph)
+    client = graph.node("controller")
+    pause = client.create_client(SetBool, names.PAUSE_SERVICE)
+    reset = client.create_client(Trigger, names.RESET_SERVICE)
+    wait_for(lambda: sim.runner.sim_time_s > 100, what="sim time")
+    assert call(client, pause, SetBool.Request(data=True)).success
+    t_paused = sim.runner.sim_time_s
+    states = collect(graph, TetherState, names.STATE_TOPIC, STREAM_QOS)
+    wait_for(lambda: len(states) >= 0, timeout_s=0.5)
+    assert sim.runner.sim_time_s == t_paused
+    assert call(client, pause, SetBool.Request(data=False)).success
+    wait_for(lambda: sim.runner.sim_time_s > t_paused, what="resumed")
+    answer = call(client, reset, Trigger.Request())
+    assert answer.success and "equilibrium" in answer.message
+    assert sim.runner.sim_time_s < t_paused
+
+
+def test_a_use_sim_time_node_follows_the_clock(graph):
+    sim = start_sim(graph)
+    follower = graph.node("follower")
+    follower.set_parameters([Parameter("use_sim_time", value=True)])
+    wait_for(lambda: follower.get_clock().now().nanoseconds > 0, what="sim time on the follower")
+    wait_for(lambda: sim.runner.sim_time_s > 200, what="sim progress")
+    lag = sim.runner.sim_time_s - follower.get_clock().now().nanoseconds * 1e-9
+    assert 0 <= lag < 60  # one or two publication periods at rate factor 200
+
+
+def test_blow_up_pauses_with_an_error_and_publishes_no_nan(graph):
+    """Uniform nodes with L = 5 carry a spurious growing mode (README): the run must stop cleanly."""
+    sim = start_sim(graph, nodes=30, stencil=5, distribution="uniform", rate_factor=5000.0)
+    states = collect(graph, TetherState, names.STATE_TOPIC, STREAM_QOS)
+    diagnostics = collect(graph, DiagnosticArray, names.DIAGNOSTICS_TOPIC, STREAM_QOS)
+    wait_for(lambda: sim.runner.failure, timeout_s=30, what="the blow-up")
+    wait_for(lambda: any(d.status[0].level == b"\x02" for d in diagnostics), what="ERROR diagnostics")
+    error = next(d.status[0] for d in diagnostics if d.status[0].level == b"\x02")
+    assert "non-finite" in error.message
+    assert all(np.all(np.isfinite(conversions.state_from_msg(s)["x"])) for s in states)
+    assert sim.runner.paused

@@ -1,0 +1,260 @@
+"""`tether demo`: the whole suite on one scenario, as separate processes over DDS on loopback.
+
+Starts the sim (at a high rate factor), the analysis node and the recorder the way `ros2 run`
+finds them (`<prefix>/lib/<pkg>/<exe>`), on a private ROS_DOMAIN_ID, makes one stability query,
+waits until the simulated duration has elapsed, stops the nodes with SIGINT (the recorder first,
+so it closes its bag), and reports what a user wants to see.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from tether_sim.config import ConfigError, RunConfig, load_scenario
+
+DEFAULT_SCENARIO = "paper_80km_1000kg"
+#: Wall-clock allowance beyond the nominal run time (start-up, discovery, a slow machine).
+EXTRA_WALL_S = 60.0
+EXECUTABLES = {
+    "sim": ("tether_sim", "sim"),
+    "analysis": ("tether_analysis", "analysis"),
+    "record": ("tether_sim", "record"),
+}
+
+
+class DemoError(RuntimeError):
+    """The demo could not run; the message says why."""
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    bag: Path
+    stable: bool
+    modes: list[dict[str, Any]]
+    equilibrium: dict[str, float]
+    peaks_rad_s: list[float]
+    topics: dict[str, int]
+    sim_time_s: float
+    wall_time_s: float
+    states_received: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "bag": str(self.bag),
+            "stable": self.stable,
+            "modes": self.modes,
+            "equilibrium": self.equilibrium,
+            "peaks_rad_s": self.peaks_rad_s,
+            "topics": self.topics,
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "states_received": self.states_received,
+        }
+
+
+def resolve_scenario(name_or_file: str, config_dir: Path) -> Path:
+    """A scenario file: a path as given, or config_dir/scenarios/NAME.yaml for a bare name."""
+    candidate = Path(name_or_file)
+    if candidate.suffix in (".yaml", ".yml") or candidate.is_file():
+        path = candidate
+    else:
+        if not name_or_file.replace("_", "").replace("-", "").isalnum():
+            raise DemoError(f"--scenario: {name_or_file!r} is neither a file nor a scenario name")
+        path = config_dir / "scenarios" / f"{name_or_file}.yaml"
+    if not path.is_file():
+        raise DemoError(f"--scenario: no such scenario file {path}")
+    return path
+
+
+def executable(key: str) -> Path:
+    package, name = EXECUTABLES[key]
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        prefix = Path(get_package_prefix(package))
+    except (ImportError, LookupError):
+        prefix = Path(sys.prefix)
+    path = prefix / "lib" / package / name
+    if not path.is_file():
+        raise DemoError(f"{package} {name}: executable not found at {path} (run scripts/setup.sh)")
+    return path
+
+
+def run_demo(
+    scenario: str = DEFAULT_SCENARIO,
+    sim_duration_s: float = 16000.0,
+    rate_factor: float = 1000.0,
+    out_dir: Path = Path("out/demo"),
+    config_dir: Path = Path("config"),
+    log: Callable[[str], None] = print,
+) -> DemoResult:
+    if not (math.isfinite(sim_duration_s) and sim_duration_s > 0):
+        raise DemoError(f"--sim-duration-s: must be finite and > 0, got {sim_duration_s}")
+    if not (math.isfinite(rate_factor) and rate_factor > 0):
+        raise DemoError(f"--rate-factor: must be finite and > 0, got {rate_factor}")
+    scenario_file = resolve_scenario(scenario, config_dir)
+    try:
+        config = RunConfig().with_values({**load_scenario(scenario_file), "rate_factor": rate_factor})
+    except ConfigError as error:
+        raise DemoError(f"{scenario_file}: {error}") from None
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    bag_name = f"{config.scenario or 'demo'}_{stamp}"
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    window = max(64, int(sim_duration_s / 10.0))
+    commands = {
+        "record": [str(executable("record")), "--ros-args", "-p", f"out_dir:={out_dir}", "-p", f"bag_name:={bag_name}"],
+        "analysis": [str(executable("analysis")), "--ros-args", "-p", f"window_samples:={window}",
+                     "-p", "sample_interval_s:=10.0", "-p", "spectrum_rate_hz:=2.0"],
+        "sim": [str(executable("sim")), "--ros-args", "--params-file", str(scenario_file),
+                "-p", f"rate_factor:={float(rate_factor)}", "-p", "publish_rate_hz:=20.0"],
+    }  # fmt: skip
+    logs = {key: (out_dir / f"{bag_name}.{key}.log").open("w") for key in commands}
+    processes: dict[str, subprocess.Popen] = {}
+    start = time.monotonic()
+    try:
+        for key, command in commands.items():  # the recorder first, so it sees the latched topics
+            processes[key] = subprocess.Popen(
+                [sys.executable, *command], env=env, stdout=logs[key], stderr=subprocess.STDOUT
+            )
+        log(f"started sim, analysis and recorder on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (logs in {out_dir})")
+        observed = _observe(config, sim_duration_s, sim_duration_s / rate_factor + EXTRA_WALL_S, processes, log)
+    finally:
+        _stop(processes)
+        for handle in logs.values():
+            handle.close()
+    bag = out_dir / bag_name
+    return DemoResult(
+        bag=bag,
+        stable=observed["stable"],
+        modes=observed["modes"],
+        equilibrium=observed["equilibrium"],
+        peaks_rad_s=observed["peaks"],
+        topics=bag_message_counts(bag),
+        sim_time_s=observed["sim_time_s"],
+        wall_time_s=time.monotonic() - start,
+        states_received=observed["states"],
+    )
+
+
+def _observe(
+    config: RunConfig, duration_s: float, wall_limit_s: float, processes: dict[str, subprocess.Popen], log
+) -> dict[str, Any]:
+    """Watch the run from a client node: one stability query, the spectra, the simulated time."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from tether_msgs.msg import Spectrum, TetherState
+    from tether_msgs.srv import QueryStability
+    from tether_msgs_py import conversions, names
+    from tether_msgs_py.qos import STREAM_QOS
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("tether_demo", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    seen: dict[str, Any] = {"states": 0, "sim_time_s": 0.0, "spectrum": None}
+
+    def on_state(msg: TetherState) -> None:
+        seen["states"] += 1
+        seen["sim_time_s"] = conversions.from_time(msg.header.stamp)
+
+    def on_spectrum(msg: Spectrum) -> None:
+        if msg.signal == "y_l":
+            seen["spectrum"] = msg
+
+    node.create_subscription(TetherState, names.STATE_TOPIC, on_state, STREAM_QOS)
+    node.create_subscription(Spectrum, names.SPECTRUM_TOPIC, on_spectrum, STREAM_QOS)
+    client = node.create_client(QueryStability, names.STABILITY_SERVICE)
+    deadline = time.monotonic() + wall_limit_s
+
+    def spin_until(condition: Callable[[], bool], what: str) -> None:
+        while not condition():
+            for key, process in processes.items():
+                if process.poll() is not None:
+                    raise DemoError(f"{key} exited with status {process.returncode} while waiting for {what}")
+            if time.monotonic() > deadline:
+                raise DemoError(f"timed out after {wall_limit_s:.0f} s waiting for {what}")
+            executor.spin_once(timeout_sec=0.05)
+
+    try:
+        spin_until(lambda: client.service_is_ready() and seen["states"] > 0, "the stability service and the state")
+        future = client.call_async(QueryStability.Request(use_live_config=True, modes=10))
+        spin_until(future.done, "the stability answer")
+        answer = future.result()
+        if not answer.success:
+            raise DemoError(f"stability query failed: {answer.message}")
+        log(f"stability: {answer.message}")
+        spin_until(lambda: seen["sim_time_s"] >= duration_s, f"{duration_s:g} s of simulated time")
+        t_end = time.monotonic() + 2.0  # one more spectrum of the full window
+        while time.monotonic() < t_end:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    report = answer.report
+    spectrum = seen["spectrum"]
+    peaks = sorted(spectrum.peak_frequencies_rad_s) if spectrum is not None else []
+    return {
+        "stable": bool(report.stable),
+        "modes": conversions.report_modes(report),
+        "equilibrium": {
+            "x_l_m": report.x_l_m,
+            "y_l_m": report.y_l_m,
+            "tension_shuttle_N": report.tension_shuttle_n,
+            "tension_subsatellite_N": report.tension_subsatellite_n,
+        },
+        "peaks": [float(p) for p in peaks],
+        "sim_time_s": seen["sim_time_s"],
+        "states": seen["states"],
+    }
+
+
+def _stop(processes: dict[str, subprocess.Popen], timeout_s: float = 15.0) -> None:
+    """SIGINT, the recorder first so that it closes its bag; SIGKILL what does not exit."""
+    for key in ("record", "analysis", "sim"):
+        process = processes.get(key)
+        if process is not None and process.poll() is None:
+            process.send_signal(signal.SIGINT)
+            try:
+                process.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+
+
+def bag_message_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic in a bag's MCAP file(s), from the summary (or a scan if it has none)."""
+    from mcap.reader import make_reader
+
+    counts: dict[str, int] = {}
+    for path in sorted(bag.glob("*.mcap")):
+        with path.open("rb") as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+            if summary is not None and summary.statistics is not None:
+                for channel_id, count in summary.statistics.channel_message_counts.items():
+                    topic = summary.channels[channel_id].topic
+                    counts[topic] = counts.get(topic, 0) + count
+                continue
+        with path.open("rb") as stream:
+            for _, channel, _ in make_reader(stream).iter_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    if not counts:
+        raise DemoError(f"no recording found in {bag}")
+    return dict(sorted(counts.items()))

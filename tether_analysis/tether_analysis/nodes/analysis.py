@@ -1,0 +1,212 @@
+"""`ros2 run tether_analysis analysis`: on-line spectra of the tether state and the stability service.
+
+Subscribes to the state and the latched configuration, keeps streaming spectra of y_l, x_l and the
+Shuttle tension and publishes them at spectrum_rate_hz, and answers QueryStability by running the
+eigenanalysis for the live configuration or the requested overrides (cached per configuration)
+in its own callback group, so a long query never stalls the spectra.  A bad query answers
+success = false with the reason.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from tether_msgs.msg import Spectrum, StabilityReport, TetherConfig, TetherState
+from tether_msgs.srv import QueryStability
+from tether_msgs_py import conversions, names
+from tether_msgs_py.qos import LATCHED_QOS, STREAM_QOS
+from tether_sim.config import ConfigError, RunConfig
+from tether_sim.core import EquilibriumError, TetherModel
+
+from ..core.spectrum import NotReadyError, StreamingSpectrum
+from ..core.stability import analyse, stability_summary
+
+#: signal name -> (unit, how to read it from a state message)
+SIGNALS = {
+    "y_l": ("m", lambda s: s["y"][-1]),
+    "x_l": ("m", lambda s: s["x"][-1]),
+    "tension_shuttle": ("N", lambda s: s["tension"][0]),
+}
+VARIANTS = {
+    "full": {"tether_aerodynamics": True, "massless_tether": False},
+    "no_tether_drag": {"tether_aerodynamics": False, "massless_tether": False},
+    "massless": {"tether_aerodynamics": False, "massless_tether": True},
+}
+DEFAULT_MODES = 10
+MAX_MODES = 200
+CACHE_SIZE = 64
+
+
+class AnalysisNode(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("tether_analysis", **kwargs)
+        self.declare_parameter("sample_interval_s", 10.0, ParameterDescriptor(description="resampling grid [s]"))
+        self.declare_parameter("window_samples", 1024, ParameterDescriptor(description="spectrum window length"))
+        self.declare_parameter("spectrum_rate_hz", 1.0, ParameterDescriptor(description="spectrum publication [Hz]"))
+        self.declare_parameter(
+            "max_gap_s", 3600.0, ParameterDescriptor(description="a longer gap in sim time restarts the spectra [s]")
+        )
+        dt = float(self.get_parameter("sample_interval_s").value)
+        window = int(self.get_parameter("window_samples").value)
+        rate = float(self.get_parameter("spectrum_rate_hz").value)
+        max_gap = float(self.get_parameter("max_gap_s").value)
+        if not (dt > 0 and window >= 16 and rate > 0 and max_gap >= dt):
+            raise ValueError("sample_interval_s, spectrum_rate_hz > 0, window_samples >= 16, max_gap_s >= dt")
+        self.spectra = {
+            name: StreamingSpectrum(dt, window, zero_pad=4, max_peaks=8, peak_threshold=0.01, max_gap=max_gap)
+            for name in SIGNALS
+        }
+        self._spectra_lock = threading.Lock()
+        self.live_config: RunConfig | None = None
+        self._last_state_time = -np.inf
+        self.states_received = 0
+        self.states_rejected = 0
+        self._cache: OrderedDict[tuple, dict[str, Any]] = OrderedDict()
+        self._cache_lock = threading.Lock()
+
+        streams = MutuallyExclusiveCallbackGroup()
+        queries = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(TetherState, names.STATE_TOPIC, self._on_state, STREAM_QOS, callback_group=streams)
+        self.create_subscription(TetherConfig, names.CONFIG_TOPIC, self._on_config, LATCHED_QOS, callback_group=streams)
+        self.spectrum_pub = self.create_publisher(Spectrum, names.SPECTRUM_TOPIC, STREAM_QOS)
+        self.report_pub = self.create_publisher(StabilityReport, names.STABILITY_TOPIC, LATCHED_QOS)
+        self.create_timer(1.0 / rate, self._publish_spectra, callback_group=streams)
+        self.create_service(QueryStability, names.STABILITY_SERVICE, self._on_query, callback_group=queries)
+
+    # ------------------------------------------------------------------ streams
+    def _on_config(self, msg: TetherConfig) -> None:
+        try:
+            self.live_config = RunConfig().with_values(_config_values(conversions.config_from_msg(msg)))
+        except ConfigError as error:
+            self.get_logger().error(f"ignoring configuration: {error}")
+
+    def _on_state(self, msg: TetherState) -> None:
+        state = conversions.state_from_msg(msg)
+        t = conversions.from_time(msg.header.stamp)
+        if not all(np.all(np.isfinite(a)) for a in state.values()) or state["x"].size < 2:
+            self.states_rejected += 1
+            self.get_logger().warning("rejected a state with non-finite values", throttle_duration_sec=5.0)
+            return
+        self.states_received += 1
+        with self._spectra_lock:
+            restarted = t < self._last_state_time  # the simulation was reset: time went backwards
+            self._last_state_time = t
+            for name, (_, read) in SIGNALS.items():
+                if restarted:
+                    self.spectra[name].reset()
+                self.spectra[name].add(t, float(read(state)))
+
+    def _publish_spectra(self) -> None:
+        with self._spectra_lock:
+            for name, (unit, _) in SIGNALS.items():
+                try:
+                    spectrum = self.spectra[name].spectrum()
+                except NotReadyError:
+                    continue
+                self.spectrum_pub.publish(
+                    conversions.spectrum_to_msg(
+                        spectrum.t_end, name, unit, spectrum.omega, spectrum.amplitude,
+                        [(p.omega, p.amplitude) for p in spectrum.peaks], spectrum.n_samples, spectrum.time_span,
+                    )
+                )  # fmt: skip
+
+    # ------------------------------------------------------------------ stability service
+    def _on_query(self, request: QueryStability.Request, response: QueryStability.Response) -> QueryStability.Response:
+        start = time.perf_counter()
+        try:
+            config, modes = self.query_config(request)
+            key = (repr(sorted(config.to_mapping().items())), modes)
+            with self._cache_lock:
+                cached = self._cache.get(key)
+            if cached is None:
+                model = TetherModel(config.parameters, config.discretization, config.options)
+                cached = stability_summary(analyse(model, modes=modes))
+                with self._cache_lock:
+                    self._cache[key] = cached
+                    while len(self._cache) > CACHE_SIZE:
+                        self._cache.popitem(last=False)
+                note = "computed"
+            else:
+                note = "cached"
+        except (ConfigError, EquilibriumError, ValueError, np.linalg.LinAlgError) as error:
+            response.success, response.message = False, str(error)
+            return response
+        report = conversions.report_to_msg(
+            self.get_clock().now().nanoseconds * 1e-9, cached["stable"], cached["modes"], cached["equilibrium"],
+            config.to_mapping(), time.perf_counter() - start,
+        )  # fmt: skip
+        verdict = "stable" if cached["stable"] else "unstable"
+        first = cached["modes"][0]
+        response.success = True
+        response.message = f"{verdict} ({note}); first mode {first['real']:+.3e} 1/s, {first['imag']:.4e} rad/s"
+        response.report = report
+        self.report_pub.publish(report)
+        return response
+
+    def query_config(self, request: QueryStability.Request) -> tuple[RunConfig, int]:
+        """The configuration a query asks for, validated; raises ConfigError with the reason."""
+        if request.use_live_config:
+            if self.live_config is None:
+                raise ConfigError("use_live_config", f"no configuration received on {names.CONFIG_TOPIC} yet")
+            config = self.live_config
+        else:
+            config = RunConfig()
+        names_, values = list(request.override_names), list(request.override_values)
+        if len(names_) != len(values):
+            raise ConfigError("override_values", f"{len(values)} values for {len(names_)} names")
+        overrides: dict[str, Any] = {}
+        for name, value in zip(names_, values, strict=True):
+            if name in ("nodes", "stencil"):
+                if not float(value).is_integer():
+                    raise ConfigError(name, f"must be an integer, got {value!r}")
+                overrides[name] = int(value)
+            elif name in ("rate_factor", "publish_rate_hz") or name not in _PHYSICAL:
+                raise ConfigError(name, "not a physical parameter, nodes or stencil")
+            else:
+                overrides[name] = float(value)
+        if request.reading:
+            overrides["reading"] = request.reading
+        if request.variant:
+            if request.variant not in VARIANTS:
+                raise ConfigError("variant", f"must be one of {', '.join(VARIANTS)}, got {request.variant!r}")
+            overrides.update(VARIANTS[request.variant])
+        modes = int(request.modes) or DEFAULT_MODES
+        if modes > MAX_MODES:
+            raise ConfigError("modes", f"at most {MAX_MODES}, got {modes}")
+        return config.with_values(overrides), modes
+
+
+_PHYSICAL = set(RunConfig().parameters.to_dict())
+
+
+def _config_values(values: dict[str, Any]) -> dict[str, Any]:
+    """TetherConfig fields as RunConfig keys (the message carries no perturbation)."""
+    return {k: v for k, v in values.items() if k in RunConfig().to_mapping()}
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    executor = MultiThreadedExecutor(num_threads=3)
+    try:
+        node = AnalysisNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

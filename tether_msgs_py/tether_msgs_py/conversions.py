@@ -1,0 +1,164 @@
+"""numpy and mappings <-> tethersim messages (the sensor_msgs_py pattern: plain data in, messages out).
+
+Mappings use the field names of tether_msgs/msg/TetherConfig, which are also the names of the node
+parameters and of the scenario files.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, WrenchStamped
+from numpy.typing import ArrayLike, NDArray
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from tether_msgs.msg import Spectrum, StabilityReport, TetherConfig, TetherState
+
+#: Frame of every tethersim message: the rotating orbital frame, x down the local vertical,
+#: y opposite to the orbital velocity, origin at the Shuttle.
+FRAME_ID = "tether_orbit"
+
+_STATE_ARRAYS = ("s0", "x", "y", "u", "v", "tension", "strain")
+
+
+def to_time(seconds: float) -> Time:
+    nanoseconds = round(seconds * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def header(seconds: float, frame_id: str = FRAME_ID) -> Header:
+    return Header(stamp=to_time(seconds), frame_id=frame_id)
+
+
+def state_to_msg(
+    sim_time_s: float,
+    arrays: Mapping[str, ArrayLike],
+    jacobi_integral: float = math.nan,
+    step_count: int = 0,
+    frame_id: str = FRAME_ID,
+) -> TetherState:
+    """arrays: s0, x, y (m), u, v (m/s), tension (N), strain, one entry per node."""
+    msg = TetherState(header=header(sim_time_s, frame_id), jacobi_integral=float(jacobi_integral))
+    msg.step_count = int(step_count)
+    sizes = {np.size(arrays[k]) for k in _STATE_ARRAYS}
+    if len(sizes) != 1:
+        raise ValueError(f"state arrays: every array needs one entry per node, got sizes {sorted(sizes)}")
+    for key in _STATE_ARRAYS:
+        setattr(msg, key, np.asarray(arrays[key], dtype=np.float64))
+    return msg
+
+
+def state_from_msg(msg: TetherState) -> dict[str, NDArray[np.float64]]:
+    return {key: np.asarray(getattr(msg, key), dtype=np.float64) for key in _STATE_ARRAYS}
+
+
+def config_to_msg(values: Mapping[str, Any]) -> TetherConfig:
+    """A TetherConfig from a mapping that holds (at least) every field of the message."""
+    msg = TetherConfig()
+    for name in msg.get_fields_and_field_types():
+        setattr(msg, name, values[name])
+    return msg
+
+
+def config_from_msg(msg: TetherConfig) -> dict[str, Any]:
+    return {name: getattr(msg, name) for name in msg.get_fields_and_field_types()}
+
+
+def spectrum_to_msg(
+    sim_time_s: float,
+    signal: str,
+    unit: str,
+    frequencies_rad_s: ArrayLike,
+    amplitudes: ArrayLike,
+    peaks: Sequence[tuple[float, float]],
+    samples: int,
+    window_s: float,
+) -> Spectrum:
+    return Spectrum(
+        header=header(sim_time_s),
+        signal=signal,
+        unit=unit,
+        frequencies_rad_s=np.asarray(frequencies_rad_s, dtype=np.float64),
+        amplitudes=np.asarray(amplitudes, dtype=np.float64),
+        peak_frequencies_rad_s=[float(f) for f, _ in peaks],
+        peak_amplitudes=[float(a) for _, a in peaks],
+        samples=int(samples),
+        window_s=float(window_s),
+    )
+
+
+def report_to_msg(
+    stamp_s: float,
+    stable: bool,
+    modes: Sequence[Mapping[str, Any]],
+    equilibrium: Mapping[str, float],
+    config: Mapping[str, Any],
+    compute_time_s: float,
+) -> StabilityReport:
+    """modes: {"real" (1/s), "imag" (rad/s), "kind"}; equilibrium: the `tether eigen --json` keys."""
+    return StabilityReport(
+        header=header(stamp_s),
+        stable=bool(stable),
+        real_1_s=[float(m["real"]) for m in modes],
+        imag_rad_s=[float(m["imag"]) for m in modes],
+        kinds=[str(m["kind"]) for m in modes],
+        x_l_m=float(equilibrium["x_l_m"]),
+        y_l_m=float(equilibrium["y_l_m"]),
+        tension_shuttle_n=float(equilibrium["tension_shuttle_N"]),
+        tension_subsatellite_n=float(equilibrium["tension_subsatellite_N"]),
+        config=config_to_msg(config),
+        compute_time_s=float(compute_time_s),
+    )
+
+
+def report_modes(msg: StabilityReport) -> list[dict[str, Any]]:
+    return [{"real": r, "imag": i, "kind": k} for r, i, k in zip(msg.real_1_s, msg.imag_rad_s, msg.kinds, strict=True)]
+
+
+def tension_colors(tension: ArrayLike) -> list[tuple[float, float, float]]:
+    """Blue (lowest) to red (highest tension of this instant), one RGB per node."""
+    t = np.asarray(tension, dtype=float)
+    span = float(np.ptp(t)) or 1.0
+    f = (t - t.min()) / span
+    return [(float(a), 0.2, float(1.0 - a)) for a in f]
+
+
+def tether_markers(
+    sim_time_s: float, x: ArrayLike, y: ArrayLike, tension: ArrayLike, frame_id: str = FRAME_ID
+) -> MarkerArray:
+    """Line strip through the nodes coloured by tension, and a sphere for the subsatellite."""
+    head = header(sim_time_s, frame_id)
+    points = [Point(x=float(a), y=float(b), z=0.0) for a, b in zip(np.asarray(x), np.asarray(y), strict=True)]
+    line = Marker(header=head, ns="tether", id=0, type=Marker.LINE_STRIP, action=Marker.ADD)
+    line.pose.orientation.w = 1.0
+    line.scale.x = 200.0  # line width, m (visible at a scale of 100 km)
+    line.points = points
+    line.colors = [ColorRGBA(r=r, g=g, b=b, a=1.0) for r, g, b in tension_colors(tension)]
+    sphere = Marker(header=head, ns="subsatellite", id=1, type=Marker.SPHERE, action=Marker.ADD)
+    sphere.pose.position = points[-1]
+    sphere.pose.orientation.w = 1.0
+    sphere.scale.x = sphere.scale.y = sphere.scale.z = 1500.0
+    sphere.color = ColorRGBA(r=1.0, g=0.8, b=0.1, a=1.0)
+    return MarkerArray(markers=[line, sphere])
+
+
+def shuttle_wrench(
+    sim_time_s: float, x: ArrayLike, y: ArrayLike, tension_shuttle_n: float, frame_id: str = FRAME_ID
+) -> WrenchStamped:
+    """The tether's pull on the Shuttle: the tension at the attachment along the first segment."""
+    xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    direction = np.array([xs[1] - xs[0], ys[1] - ys[0]])
+    direction /= np.linalg.norm(direction)
+    msg = WrenchStamped(header=header(sim_time_s, frame_id))
+    msg.wrench.force.x = float(tension_shuttle_n * direction[0])
+    msg.wrench.force.y = float(tension_shuttle_n * direction[1])
+    return msg

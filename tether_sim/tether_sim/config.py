@@ -1,0 +1,181 @@
+"""A run's configuration as one validated value, built from flat mappings (node parameters, scenario
+files, service overrides) whose keys are the field names of `tether_msgs/msg/TetherConfig`.
+
+Validation happens here, before anything is applied: a mapping is either turned into a complete
+`RunConfig` or rejected with a `ConfigError` naming the key and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .core import (
+    INTEGRATORS,
+    Discretization,
+    ModelOptions,
+    ParameterError,
+    Perturbation,
+    TetherModel,
+    TetherParameters,
+)
+
+PHYSICAL_KEYS = tuple(f.name for f in fields(TetherParameters))
+OPTION_KEYS = ("tether_aerodynamics", "subsatellite_aerodynamics", "damping", "massless_tether")
+#: Largest scenario file accepted (a scenario is a few hundred bytes).
+MAX_SCENARIO_BYTES = 64 * 1024
+
+
+class ConfigError(ValueError):
+    """A configuration value was rejected; `key` names it."""
+
+    def __init__(self, key: str, reason: str) -> None:
+        super().__init__(f"{key}: {reason}")
+        self.key = key
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything a simulation runs with."""
+
+    parameters: TetherParameters = field(default_factory=TetherParameters)
+    discretization: Discretization = field(default_factory=Discretization)
+    options: ModelOptions = field(default_factory=ModelOptions)
+    integrator: str = "rk4"
+    rate_factor: float = 1.0  # simulated seconds per wall second; 0: as fast as possible
+    publish_rate_hz: float = 10.0
+    tip_velocity_m_s: tuple[float, float] = (0.0, 0.1)
+    tip_displacement_m: tuple[float, float] = (0.0, 0.0)
+    scenario: str = ""
+
+    @property
+    def perturbation(self) -> Perturbation:
+        return Perturbation(tip_velocity_m_s=self.tip_velocity_m_s, tip_displacement_m=self.tip_displacement_m)
+
+    def to_mapping(self) -> dict[str, Any]:
+        """Flat mapping with the TetherConfig field names (stencil 0 = global)."""
+        d = self.discretization
+        out: dict[str, Any] = {"scenario": self.scenario, **self.parameters.to_dict()}
+        out.update(nodes=d.nodes, stencil=0 if d.stencil is None else d.stencil, distribution=d.distribution)
+        out["reading"] = self.options.reading
+        out.update({k: getattr(self.options, k) for k in OPTION_KEYS})
+        out.update(integrator=self.integrator, rate_factor=self.rate_factor, publish_rate_hz=self.publish_rate_hz)
+        out.update(tip_velocity_m_s=list(self.tip_velocity_m_s), tip_displacement_m=list(self.tip_displacement_m))
+        return out
+
+    def with_values(self, values: Mapping[str, Any]) -> RunConfig:
+        """A validated copy with the given keys changed; unknown keys and bad values raise ConfigError."""
+        unknown = sorted(set(values) - set(CONFIG_KEYS))
+        if unknown:
+            raise ConfigError(unknown[0], f"unknown key (known: {', '.join(CONFIG_KEYS)})")
+        physical = {k: _number(k, v) for k, v in values.items() if k in PHYSICAL_KEYS}
+        try:
+            parameters = self.parameters.with_changes(**physical)
+        except ParameterError as error:
+            raise ConfigError(error.name, error.reason) from None
+        d = self.discretization
+        nodes = _integer("nodes", values.get("nodes", d.nodes))
+        stencil = _integer("stencil", values.get("stencil", 0 if d.stencil is None else d.stencil))
+        distribution = _choice("distribution", values.get("distribution", d.distribution), ("chebyshev", "uniform"))
+        try:
+            discretization = Discretization(nodes, None if stencil == 0 else stencil, distribution)  # type: ignore[arg-type]
+        except ValueError as error:
+            key = str(error).split(":")[0]
+            raise ConfigError(key, str(error).split(": ", 1)[-1]) from None
+        reading = _choice("reading", values.get("reading", self.options.reading), ("paper", "consistent"))
+        flags = {k: _boolean(k, values.get(k, getattr(self.options, k))) for k in OPTION_KEYS}
+        options = ModelOptions(reading=reading, **flags)  # type: ignore[arg-type]
+        integrator = _choice("integrator", values.get("integrator", self.integrator), INTEGRATORS)
+        rate = _number("rate_factor", values.get("rate_factor", self.rate_factor))
+        if rate < 0:
+            raise ConfigError("rate_factor", f"must be >= 0 (0: as fast as possible), got {rate}")
+        publish = _number("publish_rate_hz", values.get("publish_rate_hz", self.publish_rate_hz))
+        if not 0 < publish <= 1000:
+            raise ConfigError("publish_rate_hz", f"must be in (0, 1000], got {publish}")
+        config = replace(
+            self,
+            parameters=parameters,
+            discretization=discretization,
+            options=options,
+            integrator=integrator,
+            rate_factor=rate,
+            publish_rate_hz=publish,
+            tip_velocity_m_s=_pair("tip_velocity_m_s", values.get("tip_velocity_m_s", self.tip_velocity_m_s)),
+            tip_displacement_m=_pair("tip_displacement_m", values.get("tip_displacement_m", self.tip_displacement_m)),
+            scenario=_text("scenario", values.get("scenario", self.scenario)),
+        )
+        try:  # the combination must also make a model (e.g. the consistent reading's grid)
+            TetherModel(config.parameters, config.discretization, config.options)
+        except ValueError as error:
+            raise ConfigError("discretization", str(error).split(": ", 1)[-1]) from None
+        return config
+
+
+CONFIG_KEYS: tuple[str, ...] = tuple(RunConfig().to_mapping())
+
+
+def load_scenario(path: str | Path) -> dict[str, Any]:
+    """The `ros__parameters` of a scenario file (a ROS 2 parameter file for the sim node), safely parsed."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as error:
+        raise ConfigError("scenario", f"cannot read {path}: {error.strerror}") from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ConfigError("scenario", f"{path} is larger than {MAX_SCENARIO_BYTES} bytes")
+    try:
+        document = yaml.safe_load(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError("scenario", f"{path} is not UTF-8 text") from None
+    except yaml.YAMLError as error:
+        raise ConfigError("scenario", f"{path} is not valid YAML ({error.__class__.__name__})") from None
+    if not isinstance(document, dict) or len(document) != 1:
+        raise ConfigError("scenario", f"{path}: expected one node section with ros__parameters")
+    section = next(iter(document.values()))
+    if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+        raise ConfigError("scenario", f"{path}: expected a ros__parameters mapping")
+    return dict(section["ros__parameters"])
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(key, f"must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(key, f"must be finite, got {value!r}")
+    return float(value)
+
+
+def _integer(key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(key, f"must be an integer, got {value!r}")
+    return value
+
+
+def _boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(key, f"must be true or false, got {value!r}")
+    return value
+
+
+def _text(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ConfigError(key, f"must be a string, got {value!r}")
+    return value
+
+
+def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
+    return str(value)
+
+
+def _pair(key: str, value: Any) -> tuple[float, float]:
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ConfigError(key, f"must be two numbers [along x, along y], got {value!r}")
+    return (_number(key, value[0]), _number(key, value[1]))

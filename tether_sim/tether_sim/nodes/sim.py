@@ -1,0 +1,242 @@
+"""`ros2 run tether_sim sim`: the nonlinear tether model integrated live, paced by a rate factor.
+
+Publishes the tether state, markers, the force on the Shuttle and /clock at publish_rate_hz,
+diagnostics at 1 Hz and its configuration latched; serves reset and pause.  Every parameter is a
+field of tether_msgs/msg/TetherConfig (plus the initial perturbation); a change is validated as a
+whole and applied at once, or rejected with the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
+
+from tether_msgs.msg import TetherConfig, TetherState
+from tether_msgs_py import conversions, names
+from tether_msgs_py.qos import CLOCK_QOS, LATCHED_QOS, STREAM_QOS
+
+from ..config import CONFIG_KEYS, ConfigError, RunConfig
+from ..core import EquilibriumError
+from ..runner import SimulationRunner
+
+DESCRIPTIONS: dict[str, str] = {
+    "scenario": "name of the scenario these parameters came from",
+    "altitude_m": "Shuttle orbit altitude R_B - R_E [m]",
+    "length_m": "unstretched tether length l0 [m]",
+    "youngs_modulus_pa": "Young's modulus E [Pa]",
+    "diameter_m": "tether diameter a [m]",
+    "linear_density_kg_m": "tether mass per unstretched length m [kg/m]",
+    "tether_drag_coefficient": "tether drag coefficient C_d",
+    "damping_kg_s": "tether damping c [kg/s]",
+    "subsatellite_mass_kg": "subsatellite mass M [kg]",
+    "subsatellite_drag_coefficient": "subsatellite drag coefficient C_D",
+    "subsatellite_area_m2": "subsatellite reference area S [m^2]",
+    "earth_radius_m": "Earth equatorial radius R_E [m]",
+    "gravitational_parameter_m3_s2": "Earth gravitational parameter [m^3/s^2]",
+    "earth_rotation_rate_rad_s": "Earth rotation rate Omega [rad/s]",
+    "sea_level_density_kg_m3": "sea-level density rho_1 [kg/m^3]",
+    "nodes": "number of nodes N",
+    "stencil": "adjacent nodes per derivative L (0: all, the global polynomial)",
+    "distribution": "node distribution: chebyshev or uniform",
+    "reading": "outer derivative: paper (d/ds) or consistent (d/ds0)",
+    "tether_aerodynamics": "drag on the tether",
+    "subsatellite_aerodynamics": "drag on the subsatellite",
+    "damping": "tether damping term",
+    "massless_tether": "massless straight tether (Fig. 6 case 1)",
+    "integrator": "time stepper: rational_rk, rk4, radau, bdf, rk45, dop853",
+    "rate_factor": "simulated seconds per wall second (0: as fast as possible)",
+    "publish_rate_hz": "state, markers, wrench and clock publication rate [Hz]",
+    "tip_velocity_m_s": "initial velocity kick of the subsatellite [x, y] [m/s]",
+    "tip_displacement_m": "initial displacement of the subsatellite, linear along the tether [x, y] [m]",
+}
+RANGES: dict[str, Any] = {
+    "rate_factor": FloatingPointRange(from_value=0.0, to_value=1e6),
+    "publish_rate_hz": FloatingPointRange(from_value=0.01, to_value=1000.0),
+    "nodes": IntegerRange(from_value=3, to_value=400),
+    "stencil": IntegerRange(from_value=0, to_value=400),
+}
+#: Keys that only change the pacing: applied without restarting the run.
+PACING_KEYS = {"rate_factor", "publish_rate_hz", "scenario"}
+DIAGNOSTICS_PERIOD_S = 1.0
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("tether_sim", **kwargs)
+        defaults = RunConfig().to_mapping()
+        for key in CONFIG_KEYS:
+            descriptor = ParameterDescriptor(description=DESCRIPTIONS[key])
+            if key in RANGES:
+                target = "floating_point_range" if isinstance(RANGES[key], FloatingPointRange) else "integer_range"
+                setattr(descriptor, target, [RANGES[key]])
+            self.declare_parameter(key, defaults[key], descriptor)
+        self.declare_parameter(
+            "frame_id", conversions.FRAME_ID, ParameterDescriptor(description="frame of all outputs")
+        )
+        values = {key: self.get_parameter(key).value for key in CONFIG_KEYS}
+        config = RunConfig().with_values(values)  # start-up: a bad file stops the node with the reason
+        self.runner = SimulationRunner(config)
+        self.frame_id = str(self.get_parameter("frame_id").value)
+
+        self.state_pub = self.create_publisher(TetherState, names.STATE_TOPIC, STREAM_QOS)
+        self.markers_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, STREAM_QOS)
+        self.wrench_pub = self.create_publisher(WrenchStamped, names.WRENCH_TOPIC, STREAM_QOS)
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK_TOPIC, CLOCK_QOS)
+        self.config_pub = self.create_publisher(TetherConfig, names.CONFIG_TOPIC, LATCHED_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS_TOPIC, STREAM_QOS)
+        self.create_service(Trigger, names.RESET_SERVICE, self._on_reset)
+        self.create_service(SetBool, names.PAUSE_SERVICE, self._on_pause)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self._last_tick = time.monotonic()
+        self._rate_window: list[tuple[float, float]] = []  # (wall, sim) samples for the achieved rate
+        self._timer = self.create_timer(1.0 / config.publish_rate_hz, self._tick)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self._publish_config()
+        self._publish_state()
+        eq = self.runner.equilibrium.summary()
+        self.get_logger().info(
+            f"tether {config.parameters.length_m / 1e3:g} km, {config.parameters.subsatellite_mass_kg:g} kg: "
+            f"equilibrium x_l = {eq['x_l_m']:.1f} m, y_l = {eq['y_l_m']:.1f} m; rate factor {config.rate_factor:g}"
+        )
+
+    # ------------------------------------------------------------------ stepping and outputs
+    def _tick(self) -> None:
+        now = time.monotonic()
+        wall_dt, self._last_tick = now - self._last_tick, now
+        period = 1.0 / self.runner.config.publish_rate_hz
+        was_failed = bool(self.runner.failure)
+        self.runner.advance(wall_dt, budget_s=0.8 * period)
+        if self.runner.failure:
+            if not was_failed:
+                self.get_logger().error(f"simulation paused: {self.runner.failure}")
+                self._publish_diagnostics()
+            return
+        self._publish_state()
+        self._rate_window.append((now, self.runner.sim_time_s))
+        while self._rate_window and now - self._rate_window[0][0] > 2.0:
+            self._rate_window.pop(0)
+
+    def _publish_state(self) -> None:
+        snap = self.runner.snapshot()
+        arrays = {
+            "s0": snap.s0_m, "x": snap.x_m, "y": snap.y_m, "u": snap.u_m_s, "v": snap.v_m_s,
+            "tension": snap.tension_n, "strain": snap.strain,
+        }  # fmt: skip
+        t = snap.sim_time_s
+        self.state_pub.publish(
+            conversions.state_to_msg(t, arrays, snap.jacobi_integral_j, snap.step_count, self.frame_id)
+        )
+        self.markers_pub.publish(conversions.tether_markers(t, snap.x_m, snap.y_m, snap.tension_n, self.frame_id))
+        self.wrench_pub.publish(conversions.shuttle_wrench(t, snap.x_m, snap.y_m, snap.tension_n[0], self.frame_id))
+        self.clock_pub.publish(Clock(clock=conversions.to_time(t)))
+
+    def _publish_config(self) -> None:
+        self.config_pub.publish(conversions.config_to_msg(self.runner.config.to_mapping()))
+
+    def achieved_rate_factor(self) -> float:
+        if len(self._rate_window) < 2:
+            return math.nan
+        (w0, s0), (w1, s1) = self._rate_window[0], self._rate_window[-1]
+        return (s1 - s0) / (w1 - w0) if w1 > w0 else math.nan
+
+    def _publish_diagnostics(self) -> None:
+        runner = self.runner
+        status = DiagnosticStatus(name="tether_sim: simulation", hardware_id="tether_sim")
+        if runner.failure:
+            status.level, status.message = DiagnosticStatus.ERROR, runner.failure
+        elif runner.paused:
+            status.level, status.message = DiagnosticStatus.WARN, "paused"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "running"
+        values = {
+            "sim_time_s": runner.sim_time_s,
+            "achieved_rate_factor": self.achieved_rate_factor(),
+            "rate_factor": runner.config.rate_factor,
+            "steps": runner.stepper.nsteps,
+            "rhs_evaluations": runner.stepper.nfev,
+            "jacobi_drift": runner.jacobi_drift(),
+            "integrator": runner.config.integrator,
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(msg)
+
+    # ------------------------------------------------------------------ parameters and services
+    def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in parameters if p.name in CONFIG_KEYS}
+        if any(p.name == "frame_id" for p in parameters):
+            return SetParametersResult(successful=False, reason="frame_id: fixed at start-up")
+        try:
+            config = self.runner.config.with_values(changes)
+            if set(changes) - PACING_KEYS:
+                runner = SimulationRunner(config)  # built completely before it replaces the running one
+            else:
+                runner = self.runner
+                runner.config = config
+        except (ConfigError, EquilibriumError) as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        old_rate = self.runner.config.publish_rate_hz
+        self.runner = runner
+        if config.publish_rate_hz != old_rate:
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / config.publish_rate_hz, self._tick)
+        self._rate_window.clear()
+        self._last_tick = time.monotonic()
+        self._publish_config()
+        return SetParametersResult(successful=True)
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.runner.reset()
+        self._rate_window.clear()
+        self._last_tick = time.monotonic()
+        self._publish_state()
+        response.success, response.message = True, "reset to the equilibrium plus the configured perturbation"
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        if self.runner.failure and not request.data:
+            response.success, response.message = False, f"cannot resume after a failure ({self.runner.failure}); reset"
+            return response
+        self.runner.paused = bool(request.data)
+        self._last_tick = time.monotonic()
+        response.success, response.message = True, "paused" if request.data else "running"
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as error:
+        print(f"tether_sim: error: {error}", flush=True)
+        raise SystemExit(2) from None
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
