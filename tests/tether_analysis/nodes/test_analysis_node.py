@@ -61,7 +61,7 @@ def test_spectra_flow_and_peak_at_the_pendular_frequency(graph, suite):
 
 
 def test_stability_query_live_config_matches_offline_and_is_cached(graph, suite):
-    sim, analysis, node, client = suite
+    _, _, node, client = suite
     reports = []
     graph.node("reports").create_subscription(StabilityReport, names.STABILITY_TOPIC, reports.append, LATCHED_QOS)
     first = call(node, client, QueryStability.Request(use_live_config=True, modes=5))
@@ -102,14 +102,14 @@ def test_overrides_and_variants(suite):
     ],
 )
 def test_bad_queries_answer_with_a_reason(suite, request_fields, reason):
-    _, analysis, node, client = suite
+    _, _, node, client = suite
     answer = call(node, client, QueryStability.Request(use_live_config=True, **request_fields))
     assert not answer.success and reason in answer.message, answer.message
     assert call(node, client, QueryStability.Request(use_live_config=True, modes=1)).success  # still serving
 
 
 def test_concurrent_queries_are_all_answered_while_spectra_flow(graph, suite):
-    _, analysis, node, client = suite
+    _, analysis, _, client = suite
     spectra = []
     graph.node("spectra2").create_subscription(Spectrum, names.SPECTRUM_TOPIC, spectra.append, STREAM_QOS)
     wait_for(client.service_is_ready, what="service")
