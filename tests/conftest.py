@@ -6,12 +6,15 @@ Every ROS 2 test runs on a private domain, discovering on loopback only, so runs
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable
 
 import pytest
 
 os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# the virtual environment is an ament prefix (share/ament_index): what sourcing a workspace would set
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 _REPORTED: list[str] = []
 

@@ -77,13 +77,16 @@ def resolve_scenario(name_or_file: str, config_dir: Path) -> Path:
 
 
 def executable(key: str) -> Path:
-    package, name = EXECUTABLES[key]
-    try:
-        from ament_index_python.packages import get_package_prefix
+    """<prefix>/lib/<pkg>/<exe>, the prefix from the ament index as `ros2 run` finds it (the virtual
+    environment itself when no workspace is sourced)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
+    package, name = EXECUTABLES[key]
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    try:
         prefix = Path(get_package_prefix(package))
-    except (ImportError, LookupError):
-        prefix = Path(sys.prefix)
+    except PackageNotFoundError:
+        raise DemoError(f"package {package} is not installed in {os.environ['AMENT_PREFIX_PATH']}") from None
     path = prefix / "lib" / package / name
     if not path.is_file():
         raise DemoError(f"{package} {name}: executable not found at {path} (run scripts/setup.sh)")

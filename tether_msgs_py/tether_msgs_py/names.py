@@ -20,3 +20,5 @@ PAUSE_SERVICE = "tether/pause"
 #: Standard topics.
 CLOCK_TOPIC = "/clock"
 DIAGNOSTICS_TOPIC = "/diagnostics"
+#: The recorder's foxglove.SceneUpdate channel (in the MCAP file only, not on DDS).
+SCENE_TOPIC = "tether/scene"

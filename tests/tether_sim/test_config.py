@@ -1,0 +1,92 @@
+"""Run configurations and scenario files: everything valid loads, everything else is refused with the key."""
+
+import math
+from pathlib import Path
+
+import pytest
+
+from tether_sim.config import CONFIG_KEYS, ConfigError, RunConfig, load_scenario
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+
+
+@pytest.mark.parametrize("path", sorted((CONFIG_DIR / "scenarios").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_is_valid(path):
+    values = load_scenario(path)
+    config = RunConfig().with_values(values)
+    assert config.scenario == path.stem
+    assert config.parameters.length_m == values["length_m"]
+
+
+def test_the_paper_cases_are_all_there():
+    names = {p.stem for p in (CONFIG_DIR / "scenarios").glob("*.yaml")}
+    for case in ("80km_1000kg", "80km_250kg", "40km_1000kg", "40km_250kg", "90km_1000kg", "95km_1000kg"):
+        assert f"paper_{case}" in names
+
+
+def test_mapping_round_trip():
+    config = RunConfig().with_values({"length_m": 40e3, "stencil": 5, "nodes": 30, "distribution": "uniform"})
+    assert RunConfig().with_values(config.to_mapping()) == config
+    assert set(config.to_mapping()) == set(CONFIG_KEYS)
+
+
+@pytest.mark.parametrize(
+    ("values", "key", "reason"),
+    [
+        ({"length_m": "long"}, "length_m", "must be a number"),
+        ({"length_m": math.nan}, "length_m", "must be finite"),
+        ({"length_m": -math.inf}, "length_m", "must be finite"),
+        ({"subsatellite_mass_kg": 0.0}, "subsatellite_mass_kg", "must be > 0"),
+        ({"nodes": 2.5}, "nodes", "must be an integer"),
+        ({"nodes": 100000}, "nodes", "nodes"),
+        ({"tether_aerodynamics": "yes"}, "tether_aerodynamics", "true or false"),
+        ({"rate_factor": -1.0}, "rate_factor", ">= 0"),
+        ({"publish_rate_hz": 0.0}, "publish_rate_hz", "(0, 1000]"),
+        ({"tip_velocity_m_s": [0.0, math.nan]}, "tip_velocity_m_s", "finite"),
+        ({"integrator": "leapfrog"}, "integrator", "one of"),
+        ({"warp": 9}, "warp", "unknown key"),
+        ({"reading": "consistent", "stencil": 3}, "discretization", "global stencil"),
+    ],
+)
+def test_bad_values_are_refused_with_their_key(values, key, reason):
+    with pytest.raises(ConfigError) as error:
+        RunConfig().with_values(values)
+    assert error.value.key == key and reason in str(error.value)
+
+
+@pytest.mark.parametrize(
+    ("content", "reason"),
+    [
+        (b"\xff\xfe not utf-8", "not UTF-8"),
+        (b"tether_sim: [unclosed", "not valid YAML"),
+        (b"- a list\n- not a mapping\n", "one node section"),
+        (b"tether_sim:\n  parameters: {}\n", "ros__parameters"),
+        (b"a: {ros__parameters: {}}\nb: {ros__parameters: {}}\n", "one node section"),
+        (b"x: !!python/object/apply:os.system ['true']\n", "not valid YAML"),
+    ],
+)
+def test_bad_scenario_files(tmp_path, content, reason):
+    path = tmp_path / "s.yaml"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError, match=reason):
+        load_scenario(path)
+
+
+def test_yaml_bomb_is_refused_quickly(tmp_path):
+    lines = ['a0: &a0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    lines += [f"a{i}: &a{i} [" + ",".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    bomb = "tether_sim:\n  ros__parameters:\n" + "".join(f"    {line}\n" for line in lines)
+    bomb += "    length_m: *a8\n"
+    path = tmp_path / "bomb.yaml"
+    path.write_text(bomb, encoding="utf-8")
+    values = load_scenario(path)  # aliases stay shared references: parsing is cheap
+    with pytest.raises(ConfigError, match="a0"):
+        RunConfig().with_values(values)  # and the unknown keys are refused before any value is expanded
+    path.write_bytes(b"#" * 70_000)
+    with pytest.raises(ConfigError, match="larger than"):
+        load_scenario(path)
+
+
+def test_missing_file():
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_scenario("/nonexistent/scenario.yaml")
