@@ -1,0 +1,64 @@
+# The tethersim suite on ROS 2 Jazzy (Ubuntu 24.04): the four packages built with colcon in /ws.
+# Build from the repository root (the build context must hold the four packages and config/):
+#   docker build -f docker/Dockerfile -t tethersim .
+# tests/test_docker.py checks this file against the repository.
+FROM ros:jazzy-ros-base
+
+SHELL ["/bin/bash", "-o", "pipefail", "-c"]
+ENV DEBIAN_FRONTEND=noninteractive
+
+# Numerics and plotting from Ubuntu (rclpy and the generated interfaces are compiled against Ubuntu's
+# numpy), the MCAP storage plugin of rosbag2 (`ros2 bag info/play` of the recordings), and tini, which
+# forwards the stop signal to the node behind `ros2 run`.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends \
+        python3-matplotlib \
+        python3-numpy \
+        python3-pip \
+        python3-scipy \
+        python3-yaml \
+        ros-jazzy-rosbag2-storage-mcap \
+        tini \
+    && rm -rf /var/lib/apt/lists/*
+
+# What Ubuntu does not package (protobuf: too old for mcap-protobuf-support), at the versions pinned in
+# requirements.txt and constraints.txt.
+RUN pip3 install --no-cache-dir --break-system-packages \
+        mcap==1.6.0 \
+        mcap-ros2-support==0.6.0 \
+        mcap-protobuf-support==0.6.0 \
+        foxglove-schemas-protobuf==0.4.0 \
+        rosbags==0.11.9 \
+        protobuf==7.37.0 \
+        zstandard==0.26.0
+
+WORKDIR /ws
+COPY tether_msgs /ws/src/tether_msgs
+COPY tether_msgs_py /ws/src/tether_msgs_py
+COPY tether_sim /ws/src/tether_sim
+COPY tether_analysis /ws/src/tether_analysis
+
+# build/ and *.egg-info/ of a local pip install may have come along with the sources.
+RUN rm -rf /ws/src/*/build /ws/src/*/*.egg-info \
+    && source /opt/ros/jazzy/setup.bash \
+    && colcon build --cmake-args -DBUILD_TESTING=OFF \
+    && rm -rf /ws/build /ws/log
+
+# Parameter files (after the build, so that editing them does not rebuild the packages):
+#   ros2 run tether_sim sim --ros-args --params-file /ws/config/sim.yaml
+COPY config /ws/config
+
+RUN printf '%s\n' \
+        '#!/bin/bash' \
+        'set -e' \
+        'source /opt/ros/jazzy/setup.bash' \
+        'source /ws/install/setup.bash' \
+        'exec "$@"' \
+        > /ws/entrypoint.sh \
+    && chmod +x /ws/entrypoint.sh
+
+# `ros2 run` (Jazzy) does not pass signals on to the node it starts: tini -g sends the stop signal to
+# the whole process group, and SIGINT lets rclpy shut down cleanly (the recorder closes its bag).
+STOPSIGNAL SIGINT
+ENTRYPOINT ["/usr/bin/tini", "-g", "--", "/ws/entrypoint.sh"]
+CMD ["ros2", "run", "tether_sim", "sim"]
