@@ -9,7 +9,7 @@ setup:
 	bash scripts/setup.sh
 
 run: setup
-	$(BIN)/tether simulate --length-km 80 --mass-kg 1000 --duration-s 5310
+	$(BIN)/tether demo --scenario paper_80km_1000kg
 
 lint: setup
 	$(BIN)/ruff check .

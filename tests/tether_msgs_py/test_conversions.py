@@ -44,5 +44,6 @@ def test_markers_and_wrench():
 
 def test_every_topic_is_named_once_in_the_contract():
     assert len({t.name for t in TOPICS}) == len(TOPICS)
-    published = {v for k, v in vars(names).items() if k.endswith("_TOPIC")}
-    assert published == {t.name for t in TOPICS}
+    on_dds = {v for k, v in vars(names).items() if k.endswith("_TOPIC") and k != "SCENE_TOPIC"}
+    assert on_dds == {t.name for t in TOPICS}
+    assert names.SCENE_TOPIC not in on_dds  # the scene exists in the recording only

@@ -366,9 +366,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     verdict = "stable" if result.stable else "UNSTABLE"
     print(f"stability: {verdict}")
     print(f"  {'mode':>4}  {'n [1/s]':>11}  {'phi [rad/s]':>11}  kind         nearest spectral peak (y_l)")
+    near = 2 * 2 * math.pi / args.sim_duration_s  # two resolution bins of the spectrum window
     for k, mode in enumerate(result.modes[:6], 1):
-        peak = min(result.peaks_rad_s, key=lambda p: abs(p - mode["imag"])) if result.peaks_rad_s else math.nan
-        print(f"  {k:>4}  {mode['real']:>+11.3e}  {mode['imag']:>11.4e}  {mode['kind']:<12} {peak:.4e} rad/s")
+        peaks = [p for p in result.peaks_rad_s if abs(p - mode["imag"]) <= near]
+        seen = f"{min(peaks, key=lambda p: abs(p - mode['imag'])):.4e} rad/s" if peaks else "none within 2 bins"
+        print(f"  {k:>4}  {mode['real']:>+11.3e}  {mode['imag']:>11.4e}  {mode['kind']:<12} {seen}")
     print(f"simulated {result.sim_time_s:.0f} s in {result.wall_time_s:.1f} s of wall time")
     print(f"recording: {result.bag}")
     for topic, count in result.topics.items():

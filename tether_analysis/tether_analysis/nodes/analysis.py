@@ -63,7 +63,7 @@ class AnalysisNode(Node):
         if not (dt > 0 and window >= 16 and rate > 0 and max_gap >= dt):
             raise ValueError("sample_interval_s, spectrum_rate_hz > 0, window_samples >= 16, max_gap_s >= dt")
         self.spectra = {
-            name: StreamingSpectrum(dt, window, zero_pad=4, max_peaks=8, peak_threshold=0.01, max_gap=max_gap)
+            name: StreamingSpectrum(dt, window, zero_pad=4, max_peaks=8, peak_threshold=0.002, max_gap=max_gap)
             for name in SIGNALS
         }
         self._spectra_lock = threading.Lock()
