@@ -55,4 +55,4 @@ def test_demo_bag_opens_with_rosbags_and_counts_match(demo):
     for topic in ("/tether/state", "/tether/config", "/tether/markers", "/clock", "/tether/stability"):
         assert counts.get(topic, 0) >= 1, topic
         assert counts[topic] == demo["topics"][topic]
-    assert counts["/tether/state"] >= demo["states_received"] - 5  # recorder and client saw the same stream
+    assert counts["/tether/state"] >= demo["states_received"]  # the sim waited for both: nothing missed

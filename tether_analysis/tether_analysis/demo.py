@@ -123,7 +123,8 @@ def run_demo(
         "analysis": [str(executable("analysis")), "--ros-args", "-p", f"window_samples:={window}",
                      "-p", "sample_interval_s:=10.0", "-p", "spectrum_rate_hz:=2.0"],
         "sim": [str(executable("sim")), "--ros-args", "--params-file", str(scenario_file),
-                "-p", f"rate_factor:={float(rate_factor)}", "-p", "publish_rate_hz:=20.0"],
+                "-p", f"rate_factor:={float(rate_factor)}", "-p", "publish_rate_hz:=20.0",
+                "-p", "start_after_subscribers:=3"],  # analysis, recorder and this process's client
     }  # fmt: skip
     logs = {key: (out_dir / f"{bag_name}.{key}.log").open("w") for key in commands}
     processes: dict[str, subprocess.Popen] = {}

@@ -112,9 +112,13 @@ def test_a_use_sim_time_node_follows_the_clock(graph):
     follower = graph.node("follower")
     follower.set_parameters([Parameter("use_sim_time", value=True)])
     wait_for(lambda: follower.get_clock().now().nanoseconds > 0, what="sim time on the follower")
-    wait_for(lambda: sim.runner.sim_time_s > 200, what="sim progress")
-    lag = sim.runner.sim_time_s - follower.get_clock().now().nanoseconds * 1e-9
-    assert 0 <= lag < 60  # one or two publication periods at rate factor 200
+    controller = graph.node("pauser")
+    assert call(controller, controller.create_client(SetBool, names.PAUSE_SERVICE), SetBool.Request(data=True)).success
+    paused_at = conversions.to_time(sim.runner.sim_time_s)
+    expected = paused_at.sec * 1_000_000_000 + paused_at.nanosec
+    # once the last /clock has arrived, the follower's time is exactly the paused simulation time
+    wait_for(lambda: follower.get_clock().now().nanoseconds == expected, what="the follower at the sim time")
+    assert expected > 0
 
 
 def test_blow_up_pauses_with_an_error_and_publishes_no_nan(graph):

@@ -76,6 +76,8 @@ RANGES: dict[str, Any] = {
 #: Keys that only change the pacing: applied without restarting the run.
 PACING_KEYS = {"rate_factor", "publish_rate_hz", "scenario"}
 DIAGNOSTICS_PERIOD_S = 1.0
+#: The longest the sim waits for its subscribers before it starts anyway.
+START_HOLD_LIMIT_S = 30.0
 
 
 class SimNode(Node):
@@ -91,10 +93,21 @@ class SimNode(Node):
         self.declare_parameter(
             "frame_id", conversions.FRAME_ID, ParameterDescriptor(description="frame of all outputs")
         )
+        self.declare_parameter(
+            "start_after_subscribers",
+            0,
+            ParameterDescriptor(
+                description="hold at t = 0 until the state topic has this many subscribers (at most "
+                f"{START_HOLD_LIMIT_S:g} s), so that recorders started alongside miss nothing",
+                integer_range=[IntegerRange(from_value=0, to_value=100)],
+            ),
+        )
         values = {key: self.get_parameter(key).value for key in CONFIG_KEYS}
         config = RunConfig().with_values(values)  # start-up: a bad file stops the node with the reason
         self.runner = SimulationRunner(config)
         self.frame_id = str(self.get_parameter("frame_id").value)
+        self._wanted_subscribers = int(self.get_parameter("start_after_subscribers").value)
+        self._hold_until = time.monotonic() + START_HOLD_LIMIT_S
 
         self.state_pub = self.create_publisher(TetherState, names.STATE_TOPIC, STREAM_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, STREAM_QOS)
@@ -122,6 +135,14 @@ class SimNode(Node):
     def _tick(self) -> None:
         now = time.monotonic()
         wall_dt, self._last_tick = now - self._last_tick, now
+        if self._wanted_subscribers:
+            if self.state_pub.get_subscription_count() < self._wanted_subscribers and now < self._hold_until:
+                return
+            if now >= self._hold_until:
+                self.get_logger().warning(f"starting without {self._wanted_subscribers} state subscribers")
+            self._wanted_subscribers = 0
+            self._publish_state()  # t = 0 for everyone who waited
+            return
         period = 1.0 / self.runner.config.publish_rate_hz
         was_failed = bool(self.runner.failure)
         self.runner.advance(wall_dt, budget_s=0.8 * period)
@@ -184,8 +205,9 @@ class SimNode(Node):
     # ------------------------------------------------------------------ parameters and services
     def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         changes = {p.name: p.value for p in parameters if p.name in CONFIG_KEYS}
-        if any(p.name == "frame_id" for p in parameters):
-            return SetParametersResult(successful=False, reason="frame_id: fixed at start-up")
+        fixed = [p.name for p in parameters if p.name in ("frame_id", "start_after_subscribers")]
+        if fixed:
+            return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed at start-up")
         try:
             config = self.runner.config.with_values(changes)
             if set(changes) - PACING_KEYS:
