@@ -78,7 +78,7 @@ class TabulatedAtmosphere:
 
     def _segment(self, altitude_m: NDArray) -> NDArray[np.intp]:
         index = np.searchsorted(self.altitude_m, np.real(altitude_m), side="right") - 1
-        return np.clip(index, 0, self.altitude_m.size - 2)
+        return np.minimum(np.maximum(index, 0), self.altitude_m.size - 2)  # (np.clip is slower here)
 
     def density(self, altitude_m: ArrayLike) -> NDArray:
         h = np.asarray(altitude_m)

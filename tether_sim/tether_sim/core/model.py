@@ -207,9 +207,10 @@ class TetherModel:
         ay = -2.0 * u
         ax[:-1] += (self._d_interior @ fx) / stretch[1:-1]
         ay[:-1] += (self._d_interior @ fy) / stretch[1:-1]
+        density = self.density(x) if self._tether_drag or self.tip_drag_coefficient else None
         if self._tether_drag:
-            ay[:-1] += self._tether_drag_y(x[:-1], u[:-1], v[:-1], xs[1:-1] / stretch[1:-1])
-        tip_x, tip_y = self._tip_drag(x, u, v)
+            ay[:-1] += self._tether_drag_y(x[:-1], u[:-1], v[:-1], xs[1:-1] / stretch[1:-1], density[:-1])
+        tip_x, tip_y = self._tip_drag(x, u, v, density)
         ax[-1] += pi.Pi_M * (tip_x - fx[-1])
         ay[-1] += pi.Pi_M * (tip_y - fy[-1])
         return np.concatenate((u, v, ax, ay))
@@ -229,9 +230,10 @@ class TetherModel:
         w = w.reshape(w.shape + (1,) * (x.ndim - 1))
         force_x = -(self._d_free.T @ (w * tension * xs / stretch))
         force_y = -(self._d_free.T @ (w * tension * ys / stretch))
-        if self._tether_drag:
-            force_y += w[1:] * self._tether_drag_y(x, u, v, xs[1:])  # drag per unit current length x (1 + eps)
-        tip_x, tip_y = self._tip_drag(x, u, v)
+        density = self.density(x) if self._tether_drag or self.tip_drag_coefficient else None
+        if self._tether_drag:  # drag per unit current length x (1 + eps)
+            force_y += w[1:] * self._tether_drag_y(x, u, v, xs[1:], density)
+        tip_x, tip_y = self._tip_drag(x, u, v, density)
         force_x[-1] += tip_x
         force_y[-1] += tip_y
         mass = self.node_masses.reshape(self.node_masses.shape + (1,) * (x.ndim - 1))
@@ -239,19 +241,20 @@ class TetherModel:
         ay = -2.0 * u + force_y / mass
         return np.concatenate((u, v, ax, ay))
 
-    def _tether_drag_y(self, x: Array, u: Array, v: Array, normal: Array) -> Array:
+    def _tether_drag_y(self, x: Array, u: Array, v: Array, normal: Array, density: Array) -> Array:
         """Y~ of eq. (16a), -Pi_A (dx/ds) rho~ V~ [v~ - Pi_omega (Pi_l - x~)], with C_x = 0 (eq. 13)."""
         wind = self._relative_wind(x, v)
         speed = np.sqrt(wind * wind + u * u)
-        return -self._tether_drag * normal * self.density(x) * speed * wind
+        return -self._tether_drag * normal * density * speed * wind
 
-    def _tip_drag(self, x: Array, u: Array, v: Array) -> tuple[Array | float, Array | float]:
-        """X~_l, Y~_l of eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l))."""
+    def _tip_drag(self, x: Array, u: Array, v: Array, density: Array | None) -> tuple[Array | float, Array | float]:
+        """X~_l, Y~_l of eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l)); density: rho~
+        at the moving nodes."""
         if not self.tip_drag_coefficient:
             return 0.0, 0.0
         wind = self._relative_wind(x[-1], v[-1])
         speed = np.sqrt(wind * wind + u[-1] * u[-1])
-        k = self.tip_drag_coefficient * self.density(x[-1]) * speed
+        k = self.tip_drag_coefficient * density[-1] * speed
         return -k * u[-1], -k * wind
 
     def _rhs_massless(self, state: Array) -> Array:
@@ -262,7 +265,7 @@ class TetherModel:
         tension_over_mass = pi.Pi_M * pi.Pi_S * (length - 1.0)  # tau/(M omega^2 l0)
         if self._damping:
             tension_over_mass = tension_over_mass + pi.Pi_M * self._damping * (x * u + y * v) / length
-        tip_x, tip_y = self._tip_drag(x, u, v)
+        tip_x, tip_y = self._tip_drag(x, u, v, self.density(x) if self.tip_drag_coefficient else None)
         ax = 2.0 * v + 3.0 * x + pi.Pi_M * tip_x - tension_over_mass * x / length
         ay = -2.0 * u + pi.Pi_M * tip_y - tension_over_mass * y / length
         return np.concatenate((u, v, ax, ay))

@@ -119,6 +119,7 @@ class SimNode(Node):
         self.create_service(SetBool, names.PAUSE_SERVICE, self._on_pause)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+        self.states_published = 0
         self._last_tick = time.monotonic()
         self._rate_window: list[tuple[float, float]] = []  # (wall, sim) samples for the achieved rate
         self._timer = self.create_timer(1.0 / config.publish_rate_hz, self._tick)
@@ -169,6 +170,7 @@ class SimNode(Node):
         self.markers_pub.publish(conversions.tether_markers(t, snap.x_m, snap.y_m, snap.tension_n, self.frame_id))
         self.wrench_pub.publish(conversions.shuttle_wrench(t, snap.x_m, snap.y_m, snap.tension_n[0], self.frame_id))
         self.clock_pub.publish(Clock(clock=conversions.to_time(t)))
+        self.states_published += 1
 
     def _publish_config(self) -> None:
         self.config_pub.publish(conversions.config_to_msg(self.runner.config.to_mapping()))
@@ -195,6 +197,7 @@ class SimNode(Node):
             "steps": runner.stepper.nsteps,
             "rhs_evaluations": runner.stepper.nfev,
             "jacobi_drift": runner.jacobi_drift(),
+            "states_published": self.states_published,
             "integrator": runner.config.integrator,
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
