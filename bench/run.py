@@ -1,0 +1,254 @@
+"""tethersim benchmarks: figures and ratios measured side by side in one run.
+
+    python bench/run.py            # a table
+    python bench/run.py --json     # one JSON object (the keys below), the table on stderr
+
+Simulation speed is measured on the paper's 80 km / 1000 kg case with full aerodynamics. The paper's
+"N = 40, L = 5" cannot be integrated on uniform nodes (the one-sided end stencils carry a growing
+spurious mode, README), so the N = 40 case uses L = 3 on uniform nodes; the project's default grid
+(20 global Chebyshev nodes) is measured beside it. Accuracy is the subsatellite position after one
+orbit against DOP853 at rtol 1e-12.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+
+from tether_analysis.core import analyse, stability_map
+from tether_sim.core import Discretization, ModelOptions, Perturbation, TetherModel, make_stepper, solve_equilibrium
+from tether_sim.core.parameters import TetherParameters
+
+ORBIT = 2.0 * math.pi  # dimensionless time of one orbit
+TARGETS = {
+    "orbit_wall_s": ("<=", 0.5),
+    "real_time_factor": (">=", 10_000.0),
+    "speedup_vs_rk45": (">=", 5.0),
+    "eig_first5_n115_s": ("<=", 0.05),
+    "eig_dense_n115_s": ("<=", 0.5),
+    "map30_s": ("<=", 60.0),
+    "latency_p99_ms": ("<=", 20.0),
+    "messages_lost": ("<=", 0.0),
+}
+
+
+def timed(fn: Callable[[], object]) -> tuple[float, object]:
+    start = time.perf_counter()
+    value = fn()
+    return time.perf_counter() - start, value
+
+
+def perturbed(model: TetherModel) -> np.ndarray:
+    return Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(model, solve_equilibrium(model).state)
+
+
+def tip_m(model: TetherModel, state: np.ndarray) -> np.ndarray:
+    n = model.moving_nodes
+    return np.array([state[n - 1], state[2 * n - 1]]) * model.parameters.length_m
+
+
+def simulation_speed(out: dict, log: Callable[[str], None]) -> None:
+    model = TetherModel(TetherParameters(), Discretization(40, 3, "uniform"))
+    y0 = perturbed(model)
+    ref_s, ref = timed(
+        lambda: scipy.integrate.solve_ivp(model.rhs, (0, ORBIT), y0, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    )
+    wall, y = timed(lambda: make_stepper("rk4", model, y0).advance_to(ORBIT))
+    error = float(np.max(np.abs(tip_m(model, y) - tip_m(model, ref))))
+    base_s, base = timed(
+        lambda: scipy.integrate.solve_ivp(model.rhs, (0, ORBIT), y0, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
+    )
+    base_error = float(np.max(np.abs(tip_m(model, base) - tip_m(model, ref))))
+    period = model.parameters.orbit_period_s
+    out.update(
+        orbit_wall_s=wall,
+        real_time_factor=period / wall,
+        speedup_vs_rk45=base_s / wall,
+        orbit_tip_error_m=error,
+        rk45_orbit_wall_s=base_s,
+        rk45_tip_error_m=base_error,
+    )
+    log(f"one orbit ({period:.0f} s), N = 40, L = 3 uniform, rk4: {wall:.3f} s (x{period / wall:.0f} real time), "
+        f"tip error {error:.2e} m; RK45 rtol 1e-8: {base_s:.3f} s, tip error {base_error:.2e} m "
+        f"-> speed-up {base_s / wall:.2f} (reference DOP853 1e-12: {ref_s:.1f} s)")  # fmt: skip
+    default = TetherModel(TetherParameters(), Discretization())
+    wall_default, _ = timed(lambda: make_stepper("rk4", default, perturbed(default)).advance_to(ORBIT))
+    out["orbit_wall_s_default_grid"] = wall_default
+    log(f"one orbit, default grid (20 global Chebyshev nodes), rk4: {wall_default:.3f} s")
+    sizes, walls = (20, 40, 80, 115), []
+    for n in sizes:
+        m = TetherModel(TetherParameters(), Discretization(n, 3, "uniform"))
+        walls.append(timed(lambda m=m: make_stepper("rk4", m, perturbed(m)).advance_to(ORBIT))[0])
+    exponent = float(np.polyfit(np.log(sizes), np.log(walls), 1)[0])
+    out.update(orbit_wall_s_n115=walls[-1], cost_exponent_n=exponent)
+    log("orbit wall time, L = 3 uniform, N = " + ", ".join(f"{n}: {w:.2f} s" for n, w in zip(sizes, walls, strict=True))
+        + f"; cost ~ N^{exponent:.2f}")  # fmt: skip
+
+
+def work_precision(out: dict, log: Callable[[str], None]) -> None:
+    options = ModelOptions(reading="consistent", tether_aerodynamics=False, subsatellite_aerodynamics=False)
+    model = TetherModel(TetherParameters(), Discretization(12), options)
+    eq = solve_equilibrium(model)
+    y0 = Perturbation(tip_velocity_m_s=(0.3, 0.5)).apply(model, eq.state)
+    h0, scale = model.jacobi_integral(y0), model.jacobi_integral(y0) - model.jacobi_integral(eq.state)
+    rows = {}
+    for name, kwargs in (("rk4", {}), ("rational_rk", {}), ("dop853", {"rtol": 1e-10, "atol": 1e-12}),
+                         ("radau", {"rtol": 1e-8, "atol": 1e-10}), ("bdf", {"rtol": 1e-8, "atol": 1e-10})):  # fmt: skip
+        wall, y = timed(lambda name=name, kwargs=kwargs: make_stepper(name, model, y0, **kwargs).advance_to(ORBIT))
+        rows[name] = {"wall_s": wall, "jacobi_drift": abs(model.jacobi_integral(y) - h0) / scale}
+        log(f"  {name:<12} {wall:8.3f} s   Jacobi drift / perturbation energy {rows[name]['jacobi_drift']:.2e}")
+    out["work_precision"] = rows
+
+
+def stability(out: dict, log: Callable[[str], None]) -> None:
+    model = TetherModel(TetherParameters(), Discretization(115, 3, "uniform"))
+    analyse(model, modes=5, method="shift-invert")  # warm caches (grid operators)
+    first5, _ = timed(lambda: analyse(model, modes=5, method="shift-invert"))
+    eq = solve_equilibrium(model)
+    dense, _ = timed(lambda: np.linalg.eigvals(model.jacobian(eq.state)))
+    out.update(eig_first5_n115_s=first5, eig_dense_n115_s=dense)
+    log(f"N = 115 (L = 3): equilibrium + first 5 modes (shift-invert) {first5 * 1e3:.1f} ms; "
+        f"Jacobian + full dense spectrum {dense * 1e3:.1f} ms")  # fmt: skip
+    lengths, masses = np.linspace(10e3, 110e3, 30), np.geomspace(100, 3800, 30)
+    wall, _ = timed(lambda: stability_map(lengths, masses, discretization=Discretization(16), jobs=2))
+    out["map30_s"] = wall
+    log(f"30 x 30 stability map (Fig. 5), N = 16 global, 2 processes: {wall:.1f} s")
+
+
+def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
+    """Sim (N = 115, 50 Hz, rate factor 100), analysis and recorder as processes; a client measures."""
+    import rclpy
+    from ament_index_python.packages import get_package_prefix
+    from diagnostic_msgs.msg import DiagnosticArray
+    from mcap.reader import make_reader
+    from rclpy.executors import SingleThreadedExecutor
+
+    from tether_msgs.msg import TetherState
+    from tether_msgs.srv import QueryStability
+    from tether_msgs_py import names
+    from tether_msgs_py.qos import STREAM_QOS
+
+    os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+    def exe(pkg: str, name: str) -> str:
+        return str(Path(get_package_prefix(pkg)) / "lib" / pkg / name)
+
+    workdir = Path(tempfile.mkdtemp(prefix="tethersim-bench-"))
+    sim_args = ["-p", "nodes:=115", "-p", "stencil:=3", "-p", "distribution:=uniform", "-p", "rate_factor:=100.0",
+                "-p", "publish_rate_hz:=50.0", "-p", "start_after_subscribers:=3"]  # fmt: skip
+    commands = [
+        [exe("tether_sim", "record"), "--ros-args", "-p", f"out_dir:={workdir}", "-p", "bag_name:=bench"],
+        [exe("tether_analysis", "analysis")],
+        [exe("tether_sim", "sim"), "--ros-args", *sim_args],
+    ]
+    processes = [
+        subprocess.Popen([sys.executable, *c], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for c in commands
+    ]
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("bench_client", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    latencies, diagnostics = [], []
+    node.create_subscription(
+        TetherState, names.STATE_TOPIC,
+        lambda msg, info: latencies.append((info["received_timestamp"] - info["source_timestamp"]) * 1e-6), STREAM_QOS,
+    )  # fmt: skip
+    node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, diagnostics.append, STREAM_QOS)
+    client = node.create_client(QueryStability, names.STABILITY_SERVICE)
+
+    def spin_for(duration: float, until: Callable[[], bool] = lambda: False) -> None:
+        end = time.monotonic() + duration
+        while time.monotonic() < end and not until():
+            executor.spin_once(timeout_sec=0.02)
+
+    try:
+        spin_for(30.0, lambda: len(latencies) > 0)
+        start = time.monotonic()
+        spin_for(seconds)
+        wall = time.monotonic() - start
+        query_times = []
+        for _ in range(2):  # cold, then cached
+            t0 = time.perf_counter()
+            future = client.call_async(QueryStability.Request(use_live_config=True, modes=5))
+            spin_for(60.0, future.done)
+            query_times.append(time.perf_counter() - t0)
+        spin_for(1.5)  # the last diagnostics
+    finally:  # the sim first, so that the recorder and the client have its last messages
+        processes[2].send_signal(signal.SIGINT)
+        processes[2].wait(timeout=20)
+        spin_for(1.0)
+        for process in processes[:2]:
+            process.send_signal(signal.SIGINT)
+            process.wait(timeout=20)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+    published = int(values.get("states_published", -1))
+    with (workdir / "bench" / "bench_0.mcap").open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    recorded = sum(
+        count for cid, count in summary.statistics.channel_message_counts.items()
+        if summary.channels[cid].topic == "/" + names.STATE_TOPIC
+    )  # fmt: skip
+    p50, p99 = np.percentile(latencies, [50, 99])
+    rate = float(values.get("achieved_rate_factor", "nan"))
+    out.update(
+        latency_p50_ms=float(p50), latency_p99_ms=float(p99), messages_published=published,
+        messages_received=len(latencies), messages_recorded=recorded,
+        messages_lost=max(0, published - min(recorded, len(latencies))),
+        achieved_rate_factor=rate, state_rate_hz=len(latencies) / wall,
+        stability_cold_s=query_times[0], stability_cached_s=query_times[1],
+    )  # fmt: skip
+    log(f"node suite (N = 115, 50 Hz, rate factor 100): achieved rate factor {rate:.1f}, "
+        f"{len(latencies) / wall:.1f} states/s; latency p50 {p50:.2f} ms, p99 {p99:.2f} ms; published {published}, "
+        f"received {len(latencies)}, recorded {recorded}; stability query cold {query_times[0] * 1e3:.0f} ms, "
+        f"cached {query_times[1] * 1e3:.1f} ms")  # fmt: skip
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--suite-seconds", type=float, default=15.0, help="wall time of the node-suite run")
+    args = parser.parse_args()
+    stream = sys.stderr if args.json else sys.stdout
+
+    def log(text: str) -> None:
+        print(text, file=stream, flush=True)
+
+    out: dict = {}
+    log("== simulation speed")
+    simulation_speed(out, log)
+    log("== accuracy per cost (consistent reading, no drag or damping, N = 12, one orbit)")
+    work_precision(out, log)
+    log("== stability analysis")
+    stability(out, log)
+    log("== node suite")
+    node_suite(out, log, args.suite_seconds)
+    log("== targets")
+    for key, (op, limit) in TARGETS.items():
+        value = out[key]
+        ok = value <= limit if op == "<=" else value >= limit
+        log(f"  {key:<20} {value:>12.4g}  target {op} {limit:g}  {'met' if ok else 'NOT met'}")
+    if args.json:
+        print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
