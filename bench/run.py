@@ -134,6 +134,7 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
     from mcap.reader import make_reader
     from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import SetBool
 
     from tether_msgs.msg import TetherState
     from tether_msgs.srv import QueryStability
@@ -178,16 +179,20 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
 
     try:
         spin_for(30.0, lambda: len(latencies) > 0)
-        start = time.monotonic()
+        start, first = time.monotonic(), len(latencies)
         spin_for(seconds)
-        wall = time.monotonic() - start
+        wall, in_window = time.monotonic() - start, len(latencies) - first
         query_times = []
         for _ in range(2):  # cold, then cached
             t0 = time.perf_counter()
             future = client.call_async(QueryStability.Request(use_live_config=True, modes=5))
-            spin_for(60.0, future.done)
+            spin_for(120.0, future.done)
             query_times.append(time.perf_counter() - t0)
-        spin_for(1.5)  # the last diagnostics
+        pause = node.create_client(SetBool, names.PAUSE_SERVICE)
+        future = pause.call_async(SetBool.Request(data=True))  # freeze the count, then read it
+        spin_for(10.0, future.done)
+        paused_at = len(diagnostics)
+        spin_for(3.0, lambda: len(diagnostics) > paused_at + 1)
     finally:  # the sim first, so that the recorder and the client have its last messages
         processes[2].send_signal(signal.SIGINT)
         processes[2].wait(timeout=20)
@@ -212,11 +217,11 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
         latency_p50_ms=float(p50), latency_p99_ms=float(p99), messages_published=published,
         messages_received=len(latencies), messages_recorded=recorded,
         messages_lost=max(0, published - min(recorded, len(latencies))),
-        achieved_rate_factor=rate, state_rate_hz=len(latencies) / wall,
+        achieved_rate_factor=rate, state_rate_hz=in_window / wall,
         stability_cold_s=query_times[0], stability_cached_s=query_times[1],
     )  # fmt: skip
     log(f"node suite (N = 115, 50 Hz, rate factor 100): achieved rate factor {rate:.1f}, "
-        f"{len(latencies) / wall:.1f} states/s; latency p50 {p50:.2f} ms, p99 {p99:.2f} ms; published {published}, "
+        f"{in_window / wall:.1f} states/s; latency p50 {p50:.2f} ms, p99 {p99:.2f} ms; published {published}, "
         f"received {len(latencies)}, recorded {recorded}; stability query cold {query_times[0] * 1e3:.0f} ms, "
         f"cached {query_times[1] * 1e3:.1f} ms")  # fmt: skip
 

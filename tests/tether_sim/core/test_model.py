@@ -103,3 +103,14 @@ def test_small_perturbation_follows_the_linearization(report):
     report(f"relative nonlinear-linear deviation for kicks 0.005, 0.0025 m/s: {deviations[0]:.2e}, {deviations[1]:.2e}")
     assert deviations[0] < 1e-3
     assert deviations[0] / deviations[1] == pytest.approx(2.0, rel=0.1)
+
+
+def test_coloured_jacobian_equals_the_dense_one(report):
+    """Local stencils: the Jacobian from coloured columns is the full complex-step Jacobian."""
+    m = model(Discretization(60, 3, "uniform"))
+    state = Perturbation(tip_velocity_m_s=(0.2, 0.4)).apply(m, spectrum(m)[1].state)
+    coloured = m.jacobian(state)
+    dense = m._dense_jacobian(state)
+    report(f"N = 60, L = 3: {m._colouring[3]} colours for {m.state_size} columns")
+    assert m._colouring[3] < m.state_size / 10
+    np.testing.assert_array_equal(coloured, dense)

@@ -88,6 +88,32 @@ class Discretization:
         return self.nodes if self.stencil is None else self.stencil
 
 
+#: Below this fraction of non-zeros the Jacobian is formed by coloured columns.
+SPARSE_FRACTION = 0.25
+
+
+def _column_colouring(jac: Array) -> tuple | bool:
+    """(rows, cols, colour of each column, number of colours) of the pattern, or False if dense."""
+    pattern = jac != 0.0
+    if pattern.mean() > SPARSE_FRACTION:
+        return False
+    n = jac.shape[1]
+    colour = np.full(n, -1)
+    used_rows: list[np.ndarray] = []
+    for c in range(n):
+        column = pattern[:, c]
+        for k, rows in enumerate(used_rows):
+            if not np.any(rows & column):
+                colour[c] = k
+                rows |= column
+                break
+        else:
+            colour[c] = len(used_rows)
+            used_rows.append(column.copy())
+    rows, cols = np.nonzero(pattern)
+    return rows, cols, colour, len(used_rows)
+
+
 @lru_cache(maxsize=32)
 def grid_operators(nodes: int, stencil: int, distribution: NodeDistribution) -> tuple[Array, Array, Array]:
     """s0, the DQ derivative matrix D and the cumulative integration matrix C (read-only, cached)."""
@@ -145,6 +171,7 @@ class TetherModel:
             else 0.0
         )  # Pi_A Pi_C, kept finite when C_d = 0
         self._damping = pi.Pi_d if self.options.damping else 0.0
+        self._colouring: tuple | bool | None = None  # found on the first Jacobian
 
     # ------------------------------------------------------------------ state layout
     def split(self, state: Array) -> tuple[Array, Array, Array, Array]:
@@ -272,10 +299,36 @@ class TetherModel:
 
     # ------------------------------------------------------------------ derivatives
     def jacobian(self, state: Array) -> Array:
-        """Exact d rhs / d xi by complex step (every operation of rhs is analytic)."""
+        """Exact d rhs / d xi by complex step (every operation of rhs is analytic).
+
+        Local stencils make the Jacobian sparse: its columns are then grouped so that no two in a
+        group share a row (greedy colouring of the sparsity pattern, found once per model at a
+        generic state), and one complex evaluation per group recovers them all.
+        """
+        if self._colouring is None:
+            self._colouring = _column_colouring(self._dense_jacobian(self._generic_state()))
+        if self._colouring is False:
+            return self._dense_jacobian(state)
+        rows, cols, colour, count = self._colouring
+        seeds = np.zeros((self.state_size, count))
+        seeds[np.arange(self.state_size), colour] = 1.0
+        compressed = np.imag(self.rhs(0.0, np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds))
+        jac = np.zeros((self.state_size, self.state_size))
+        jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
+        return jac
+
+    def _dense_jacobian(self, state: Array) -> Array:
         n = self.state_size
         batch = np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * np.eye(n)
         return np.imag(self.rhs(0.0, batch)) / COMPLEX_STEP
+
+    def _generic_state(self) -> Array:
+        """A state with no accidental zeros (a straight tether at rest hides the y couplings)."""
+        rng = np.random.default_rng(0)
+        n = self.moving_nodes
+        state = 1e-3 * rng.standard_normal(self.state_size)
+        state[:n] += self._s0_free * 1.01
+        return state
 
     # ------------------------------------------------------------------ outputs
     def tension(self, state: Array) -> Array:
