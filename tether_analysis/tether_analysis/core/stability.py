@@ -19,6 +19,7 @@ import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from tether_sim.core import Equilibrium, TetherModel, solve_equilibrium
+from tether_sim.core.model import SPARSE_FRACTION
 
 from .modes import ModeKind, classify_mode
 
@@ -147,8 +148,9 @@ def _shift_invert(
     n = jac.shape[0]
     k = min(2 * count, n - 2)  # each oscillatory mode is a conjugate pair
     found_values, found_vectors = [], []
+    operator = scipy.sparse.csc_matrix(jac) if np.count_nonzero(jac) < SPARSE_FRACTION * jac.size else jac
     for shift in shifts:
-        values, vectors = scipy.sparse.linalg.eigs(jac, k=k, sigma=1j * shift)
+        values, vectors = scipy.sparse.linalg.eigs(operator, k=k, sigma=1j * shift)
         found_values.append(values)
         found_vectors.append(vectors)
     values = np.concatenate(found_values)
