@@ -179,9 +179,10 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
 
     try:
         spin_for(30.0, lambda: len(latencies) > 0)
-        start, first = time.monotonic(), len(latencies)
+        start, first, first_diagnostics = time.monotonic(), len(latencies), len(diagnostics)
         spin_for(seconds)
         wall, in_window = time.monotonic() - start, len(latencies) - first
+        window_diagnostics = diagnostics[first_diagnostics:]
         query_times = []
         for _ in range(2):  # cold, then cached
             t0 = time.perf_counter()
@@ -212,7 +213,10 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
         if summary.channels[cid].topic == "/" + names.STATE_TOPIC
     )  # fmt: skip
     p50, p99 = np.percentile(latencies, [50, 99])
-    rate = float(values.get("achieved_rate_factor", "nan"))
+    rates = [
+        float(kv.value) for d in window_diagnostics for kv in d.status[0].values if kv.key == "achieved_rate_factor"
+    ]
+    rate = float(np.nanmedian(rates)) if rates else math.nan  # during the measurement window
     out.update(
         latency_p50_ms=float(p50), latency_p99_ms=float(p99), messages_published=published,
         messages_received=len(latencies), messages_recorded=recorded,
