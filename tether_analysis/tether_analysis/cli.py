@@ -23,6 +23,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from tether_analysis.core import analyse, stability_map, stability_summary
+from tether_sim.config import checked_parameters
 from tether_sim.core import (
     INTEGRATORS,
     Discretization,
@@ -39,6 +40,10 @@ from tether_sim.core import (
 )
 
 EXIT_USAGE = 2
+#: Most values along one axis of a `tether map` grid (A:B:K).
+MAX_GRID_POINTS = 1000
+#: Most samples of a `tether simulate` time history.
+MAX_SAMPLES = 1_000_000
 
 
 class CliError(Exception):
@@ -48,6 +53,15 @@ class CliError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"tether: error: {message}\n")
+
+    def parse_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: Any = None
+    ) -> argparse.Namespace:
+        parsed = super().parse_args(args, namespace)
+        for name, value in vars(parsed).items():  # Python 3.11 turns --flag=-- into [], unconverted, unchecked
+            if isinstance(value, list) and (value == [] or [] in value):
+                self.error(f"argument --{name.replace('_', '-')}: expected one argument")
+        return parsed
 
 
 def _finite_float(text: str) -> float:
@@ -132,16 +146,18 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_model(args: argparse.Namespace) -> TetherModel:
     """The model the flags describe; invalid values raise CliError naming the flag's parameter."""
-    try:
-        parameters = TetherParameters(
-            altitude_m=args.altitude_km * 1e3,
-            length_m=args.length_km * 1e3,
-            subsatellite_mass_kg=args.mass_kg,
-            damping_kg_s=args.damping,
-            tether_drag_coefficient=args.tether_cd,
-            subsatellite_drag_coefficient=args.sat_cd,
-            subsatellite_area_m2=args.area,
-        )
+    values = {
+        "altitude_m": args.altitude_km * 1e3,
+        "length_m": args.length_km * 1e3,
+        "subsatellite_mass_kg": args.mass_kg,
+        "damping_kg_s": args.damping,
+        "tether_drag_coefficient": args.tether_cd,
+        "subsatellite_drag_coefficient": args.sat_cd,
+        "subsatellite_area_m2": args.area,
+    }
+    defaults = TetherParameters()
+    try:  # only the changed values, so that a value out of the model's range is named
+        parameters = checked_parameters(defaults, {k: v for k, v in values.items() if v != getattr(defaults, k)})
         discretization = Discretization(args.nodes, args.stencil, args.distribution)
         options = ModelOptions(
             reading=args.reading,
@@ -158,7 +174,14 @@ def _equilibrium(model: TetherModel) -> Any:
     try:
         return solve_equilibrium(model)
     except EquilibriumError as error:
-        raise CliError(str(error)) from None
+        raise _no_equilibrium(model, error) from None
+
+
+def _no_equilibrium(model: TetherModel, error: EquilibriumError) -> CliError:
+    """The reason, naming the parameters that differ from the paper's (the ones to look at)."""
+    defaults = TetherParameters().to_dict()
+    changed = [k for k, v in model.parameters.to_dict().items() if v != defaults[k]]
+    return CliError(f"{', '.join(changed) or 'parameters'}: {error}")
 
 
 def _describe(model: TetherModel) -> dict[str, Any]:
@@ -213,11 +236,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise CliError(f"--duration-s: must be > 0, got {args.duration_s:g}")
     if not args.sample_s > 0:
         raise CliError(f"--sample-s: must be > 0, got {args.sample_s:g}")
+    if not args.duration_s / args.sample_s <= MAX_SAMPLES:
+        raise CliError(f"--sample-s: at most {MAX_SAMPLES} samples over --duration-s, got {args.sample_s:g} s")
+    _output_file("--out", args.out, (".csv", ".npz"))
     eq = _equilibrium(model)
     perturbation = _parse_perturbation(args.perturb or ["velocity=0,0.1"])
     y0 = perturbation.apply(model, eq.state)
     try:
         stepper = make_stepper(args.integrator, model, y0)
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:  # the equilibrium itself was usable
+        raise CliError(f"--perturb: the integrator cannot start from the perturbed state ({error})") from None
+    try:
         history = record(model, stepper, args.duration_s, args.sample_s)
     except IntegrationError as error:
         raise CliError(str(error)) from None
@@ -236,9 +265,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_history(path: Path, history: Any) -> None:
+def _output_file(flag: str, name: str | None, suffixes: tuple[str, ...] | None = None) -> None:
+    """An output file of the command line, checked before any work: a known format, its folder made."""
+    if not name:
+        return
+    path = Path(name)
+    if suffixes and path.suffix not in suffixes:
+        raise CliError(f"{flag}: unknown format {path.suffix!r} (use {' or '.join(suffixes)})")
     if path.exists() and not path.is_file():
-        raise CliError(f"--out: {path} is not a file")
+        raise CliError(f"{flag}: {path} is not a file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CliError(f"{flag}: cannot create {path.parent}: {error.strerror or error}") from None
+
+
+def _write_history(path: Path, history: Any) -> None:
     columns = {
         "time_s": history.time_s,
         "x_l_m": history.tip_x_m,
@@ -246,14 +288,14 @@ def _write_history(path: Path, history: Any) -> None:
         "tension_shuttle_N": history.tension_shuttle_n,
         "tension_subsatellite_N": history.tension_subsatellite_n,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix == ".npz":
-        np.savez(path, states=history.states, **columns)
-    elif path.suffix == ".csv":
-        data = np.column_stack(list(columns.values()))
-        np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
-    else:
-        raise CliError(f"--out: unknown format {path.suffix!r} (use .csv or .npz)")
+    try:
+        if path.suffix == ".npz":
+            np.savez(path, states=history.states, **columns)
+        else:
+            data = np.column_stack(list(columns.values()))
+            np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    except OSError as error:
+        raise CliError(f"--out: cannot write {path}: {error.strerror or error}") from None
 
 
 def cmd_eigen(args: argparse.Namespace) -> int:
@@ -263,7 +305,7 @@ def cmd_eigen(args: argparse.Namespace) -> int:
     try:
         result = analyse(model, modes=args.modes)
     except EquilibriumError as error:
-        raise CliError(str(error)) from None
+        raise _no_equilibrium(model, error) from None
     summary = stability_summary(result)
     if args.json:
         print(json.dumps(summary))
@@ -288,10 +330,10 @@ def _grid(text: str, name: str) -> np.ndarray:
         raise CliError(f"{name}: expected A:B:K or a number, got {text!r}") from None
     if len(parts) == 1:
         grid = np.array(values)
-    elif len(parts) == 3 and values[2] == int(values[2]) and values[2] >= 2:
+    elif len(parts) == 3 and 2 <= values[2] <= MAX_GRID_POINTS and values[2] == int(values[2]):
         grid = np.linspace(values[0], values[1], int(values[2]))
     else:
-        raise CliError(f"{name}: expected A:B:K with K >= 2 an integer, got {text!r}")
+        raise CliError(f"{name}: expected A:B:K with K an integer in [2, {MAX_GRID_POINTS}], got {text!r}")
     if not np.all(np.isfinite(grid)) or np.any(grid <= 0):
         raise CliError(f"{name}: values must be finite and > 0, got {text!r}")
     return grid
@@ -315,9 +357,16 @@ def cmd_map(args: argparse.Namespace) -> int:
     masses = _grid(args.mass_kg, "--mass-kg")
     try:
         base = TetherParameters(damping_kg_s=args.damping, length_m=float(lengths.max()))
+        for corner in ((lengths.min(), masses.min()), (lengths.min(), masses.max()), (lengths.max(), masses.min())):
+            # the characteristic products are monotonic in l0 and M: the corners bound the whole grid
+            checked_parameters(base, {"length_m": float(corner[0]), "subsatellite_mass_kg": float(corner[1])})
         grid = Discretization(args.nodes, args.stencil, args.distribution)
     except (ParameterError, ValueError) as error:
         raise CliError(str(error)) from None
+    _output_file("--out", args.out)
+    _output_file("--plot", args.plot, (".png",))
+    if args.plot and (len(lengths) < 2 or len(masses) < 2):
+        raise CliError("--plot: needs at least two lengths and two masses")
     result = stability_map(lengths, masses, base, grid, VARIANTS[args.variant], jobs=args.jobs, progress=_progress)
     rows = [
         (l0, m, l0 / base.orbit_radius_m, base.linear_density_kg_m * base.orbit_radius_m / m,
@@ -328,15 +377,18 @@ def cmd_map(args: argparse.Namespace) -> int:
     header = "length_m,mass_kg,inv_Pi_l,Pi_M_Pi_l,first_real_1_s,first_imag_rad_s,max_real_1_s"
     if args.out:
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(out, np.array(rows), delimiter=",", header=header, comments="", fmt="%.8g")
+        try:
+            np.savetxt(out, np.array(rows), delimiter=",", header=header, comments="", fmt="%.8g")
+        except OSError as error:
+            raise CliError(f"--out: cannot write {out}: {error.strerror or error}") from None
         print(f"wrote {out}")
     if args.plot:
         from .paper.figures import plot_fig5
 
-        if len(lengths) < 2 or len(masses) < 2:
-            raise CliError("--plot: needs at least two lengths and two masses")
-        print(f"wrote {plot_fig5(result, Path(args.plot))}")
+        try:
+            print(f"wrote {plot_fig5(result, Path(args.plot))}")
+        except OSError as error:
+            raise CliError(f"--plot: cannot write {args.plot}: {error.strerror or error}") from None
     unstable = int(np.sum(result.max_real_1_s > 0))
     print(f"{len(rows)} points, {unstable} unstable, {int(np.sum(np.isnan(result.first_real_1_s)))} failed")
     return 0
@@ -345,6 +397,10 @@ def cmd_map(args: argparse.Namespace) -> int:
 def cmd_paper(args: argparse.Namespace) -> int:
     from .paper.report import regenerate
 
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CliError(f"--out: cannot create {args.out}: {error.strerror or error}") from None
     regenerate(Path(args.out), quick=args.quick, jobs=args.jobs)
     return 0
 

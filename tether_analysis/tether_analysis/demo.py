@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from tether_sim.config import ConfigError, RunConfig, load_scenario
+from tether_sim.recording.bag import BagNameError, validate_bag_name
 
 DEFAULT_SCENARIO = "paper_80km_1000kg"
 #: Wall-clock allowance beyond the nominal run time (start-up, discovery, a slow machine).
@@ -110,9 +111,18 @@ def run_demo(
         config = RunConfig().with_values({**load_scenario(scenario_file), "rate_factor": rate_factor})
     except ConfigError as error:
         raise DemoError(f"{scenario_file}: {error}") from None
-    out_dir.mkdir(parents=True, exist_ok=True)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    bag_name = f"{config.scenario or 'demo'}_{stamp}"
+    try:  # the bag and the logs are named after the scenario: they must stay inside out_dir
+        bag_name = validate_bag_name(f"{config.scenario or 'demo'}_{stamp}")
+    except BagNameError:
+        raise DemoError(
+            f"{scenario_file}: scenario: {config.scenario!r} is not a plain name (no path separator, no '..'): "
+            "it names the bag inside --out"
+        ) from None
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise DemoError(f"--out: cannot create {out_dir}: {error.strerror or error}") from None
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

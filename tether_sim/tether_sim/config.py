@@ -8,6 +8,7 @@ Validation happens here, before anything is applied: a mapping is either turned 
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -71,14 +72,12 @@ class RunConfig:
 
     def with_values(self, values: Mapping[str, Any]) -> RunConfig:
         """A validated copy with the given keys changed; unknown keys and bad values raise ConfigError."""
-        unknown = sorted(set(values) - set(CONFIG_KEYS))
+        # a file's keys need not be plain names, nor strings: quote the others, bounded, on one line
+        unknown = sorted(_key(k) for k in set(values) - set(CONFIG_KEYS))
         if unknown:
             raise ConfigError(unknown[0], f"unknown key (known: {', '.join(CONFIG_KEYS)})")
         physical = {k: _number(k, v) for k, v in values.items() if k in PHYSICAL_KEYS}
-        try:
-            parameters = self.parameters.with_changes(**physical)
-        except ParameterError as error:
-            raise ConfigError(error.name, error.reason) from None
+        parameters = checked_parameters(self.parameters, physical)
         d = self.discretization
         nodes = _integer("nodes", values.get("nodes", d.nodes))
         stencil = _integer("stencil", values.get("stencil", 0 if d.stencil is None else d.stencil))
@@ -120,6 +119,25 @@ class RunConfig:
 CONFIG_KEYS: tuple[str, ...] = tuple(RunConfig().to_mapping())
 
 
+def checked_parameters(base: TetherParameters, changes: Mapping[str, float]) -> TetherParameters:
+    """`base` with the changes, validated; finite values whose derived quantities overflow or vanish
+    (characteristic products, orbit rate) are refused too, naming the changed keys."""
+    try:
+        parameters = base.with_changes(**changes)
+        products = parameters.products()
+    except ParameterError as error:
+        raise ConfigError(error.name, error.reason) from None
+    except ArithmeticError as error:  # math's OverflowError carries (errno, text)
+        reason = f"out of the model's range ({error.args[-1] if error.args else error.__class__.__name__})"
+        raise ConfigError(", ".join(changes) or "parameters", reason) from None
+    values = products.to_dict()
+    values.pop("Pi_C")  # infinite without tether drag
+    if not (all(math.isfinite(v) for v in values.values()) and products.Pi_M > 0 and products.Pi_S > 0):
+        reason = "out of the model's range (a characteristic product overflows or vanishes)"
+        raise ConfigError(", ".join(changes) or "parameters", reason)
+    return parameters
+
+
 def load_scenario(path: str | Path) -> dict[str, Any]:
     """The `ros__parameters` of a scenario file (a ROS 2 parameter file for the sim node), safely parsed."""
     path = Path(path)
@@ -143,39 +161,65 @@ def load_scenario(path: str | Path) -> dict[str, Any]:
     return dict(section["ros__parameters"])
 
 
+class _Shown(reprlib.Repr):
+    """Values quoted in messages: bounded, however large or deeply shared (a YAML alias bomb) they are."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.maxlevel = 2
+        self.maxtuple = self.maxlist = self.maxdict = self.maxset = 4
+        self.maxstring = self.maxother = 60
+
+    def repr_int(self, x: int, level: int) -> str:
+        return super().repr_int(x, level) if x.bit_length() <= 256 else f"<an integer of {x.bit_length()} bits>"
+
+
+_show = _Shown()
+
+
+def _key(key: Any) -> str:
+    return key if isinstance(key, str) and key.isidentifier() and len(key) <= 60 else _show.repr(key)
+
+
 def _number(key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(key, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ConfigError(key, f"must be finite, got {value!r}")
-    return float(value)
+        raise ConfigError(key, f"must be a number, got {_show.repr(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the float range
+        number = math.inf
+    if not math.isfinite(number):
+        raise ConfigError(key, f"must be finite, got {_show.repr(value)}")
+    return number
 
 
 def _integer(key: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(key, f"must be an integer, got {value!r}")
+        raise ConfigError(key, f"must be an integer, got {_show.repr(value)}")
+    if value.bit_length() > 63:
+        raise ConfigError(key, f"out of range, got {_show.repr(value)}")
     return value
 
 
 def _boolean(key: str, value: Any) -> bool:
     if not isinstance(value, bool):
-        raise ConfigError(key, f"must be true or false, got {value!r}")
+        raise ConfigError(key, f"must be true or false, got {_show.repr(value)}")
     return value
 
 
 def _text(key: str, value: Any) -> str:
     if not isinstance(value, str):
-        raise ConfigError(key, f"must be a string, got {value!r}")
+        raise ConfigError(key, f"must be a string, got {_show.repr(value)}")
     return value
 
 
 def _choice(key: str, value: Any, allowed: tuple[str, ...]) -> str:
     if value not in allowed:
-        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
+        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {_show.repr(value)}")
     return str(value)
 
 
 def _pair(key: str, value: Any) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ConfigError(key, f"must be two numbers [along x, along y], got {value!r}")
+        raise ConfigError(key, f"must be two numbers [along x, along y], got {_show.repr(value)}")
     return (_number(key, value[0]), _number(key, value[1]))

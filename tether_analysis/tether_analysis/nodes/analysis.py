@@ -9,6 +9,7 @@ success = false with the reason.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -18,8 +19,11 @@ import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from tether_msgs.msg import Spectrum, StabilityReport, TetherConfig, TetherState
 from tether_msgs.srv import QueryStability
@@ -45,6 +49,11 @@ VARIANTS = {
 DEFAULT_MODES = 10
 MAX_MODES = 200
 CACHE_SIZE = 64
+#: Queries wait in the service's queue while one is computed: keep them all (the default keeps the last 10
+#: and silently drops older requests, whose clients then wait forever).
+QUERY_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
 
 
 class AnalysisNode(Node):
@@ -60,8 +69,14 @@ class AnalysisNode(Node):
         window = int(self.get_parameter("window_samples").value)
         rate = float(self.get_parameter("spectrum_rate_hz").value)
         max_gap = float(self.get_parameter("max_gap_s").value)
-        if not (dt > 0 and window >= 16 and rate > 0 and max_gap >= dt):
-            raise ValueError("sample_interval_s, spectrum_rate_hz > 0, window_samples >= 16, max_gap_s >= dt")
+        for name, valid, rule in (
+            ("sample_interval_s", 0 < dt < math.inf, "finite and > 0"),
+            ("window_samples", window >= 16, ">= 16"),
+            ("spectrum_rate_hz", 0 < rate < math.inf, "finite and > 0"),
+            ("max_gap_s", max_gap >= dt, ">= sample_interval_s"),
+        ):
+            if not valid:
+                raise ValueError(f"{name}: must be {rule}, got {self.get_parameter(name).value!r}")
         self.spectra = {
             name: StreamingSpectrum(dt, window, zero_pad=4, max_peaks=8, peak_threshold=0.002, max_gap=max_gap)
             for name in SIGNALS
@@ -81,7 +96,9 @@ class AnalysisNode(Node):
         self.spectrum_pub = self.create_publisher(Spectrum, names.SPECTRUM_TOPIC, STREAM_QOS)
         self.report_pub = self.create_publisher(StabilityReport, names.STABILITY_TOPIC, LATCHED_QOS)
         self.create_timer(1.0 / rate, self._publish_spectra, callback_group=streams)
-        self.create_service(QueryStability, names.STABILITY_SERVICE, self._on_query, callback_group=queries)
+        self.create_service(
+            QueryStability, names.STABILITY_SERVICE, self._on_query, qos_profile=QUERY_QOS, callback_group=queries
+        )
 
     # ------------------------------------------------------------------ streams
     def _on_config(self, msg: TetherConfig) -> None:
@@ -138,7 +155,12 @@ class AnalysisNode(Node):
                 note = "computed"
             else:
                 note = "cached"
-        except (ConfigError, EquilibriumError, ValueError, np.linalg.LinAlgError) as error:
+        except EquilibriumError as error:  # the fields to look at: the requested changes
+            changed = [*request.override_names, *(k for k in ("reading", "variant") if getattr(request, k))]
+            fields = ", ".join(changed) or ("use_live_config" if request.use_live_config else "defaults")
+            response.success, response.message = False, f"{fields}: {error}"
+            return response
+        except (ConfigError, ValueError, np.linalg.LinAlgError) as error:
             response.success, response.message = False, str(error)
             return response
         report = conversions.report_to_msg(
@@ -171,7 +193,8 @@ class AnalysisNode(Node):
                     raise ConfigError(name, f"must be an integer, got {value!r}")
                 overrides[name] = int(value)
             elif name in ("rate_factor", "publish_rate_hz") or name not in _PHYSICAL:
-                raise ConfigError(name, "not a physical parameter, nodes or stencil")
+                shown = name if name.isidentifier() else repr(name)  # any text can come in: keep it on one line
+                raise ConfigError(shown, "not a physical parameter, nodes or stencil")
             else:
                 overrides[name] = float(value)
         if request.reading:
@@ -195,7 +218,11 @@ def _config_values(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except _rclpy.RCLError as error:  # a parameter file that is missing or does not parse
+        print(f"tether_analysis: error: {error}", flush=True)
+        raise SystemExit(2) from None
     node = None
     executor = MultiThreadedExecutor(num_threads=3)
     try:
@@ -204,6 +231,9 @@ def main(args: list[str] | None = None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (ValueError, InvalidParameterTypeException) as error:  # a bad parameter: say which, no traceback
+        print(f"tether_analysis: error: {error}", flush=True)
+        raise SystemExit(2) from None
     finally:
         executor.shutdown()
         if node is not None:

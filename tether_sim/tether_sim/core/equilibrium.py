@@ -24,6 +24,8 @@ RESIDUAL_TOLERANCE = 1e-10
 #: local stencils and Pi_S N^4 for the global one).  Newton stops at the larger of the tolerance
 #: and this many times that floor.
 FLOOR_FACTOR = 10.0
+#: ... but never above this (dimensionless acceleration; the balance it resolves is of order 1).
+FLOOR_CAP = 1e-6
 
 
 class EquilibriumError(RuntimeError):
@@ -156,7 +158,8 @@ def _newton(
             break
         state, r, norm = trial, r_trial, trial_norm
         floor = residual_floor(jac, state[:n2])
-        if norm <= max(tolerance, FLOOR_FACTOR * floor):
+        # the floor only excuses round-off: it grows with a diverging iterate, so it is capped
+        if norm <= max(tolerance, min(FLOOR_FACTOR * floor, FLOOR_CAP)):
             return state, norm, iteration, floor
     raise EquilibriumError(f"equilibrium: Newton stopped at residual {norm:.3e} (tolerance {tolerance:.1e})")
 

@@ -8,11 +8,13 @@ whole and applied at once, or rejected with the reason.
 
 from __future__ import annotations
 
+import array
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
@@ -22,7 +24,9 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -34,7 +38,7 @@ from tether_msgs_py import conversions, names
 from tether_msgs_py.qos import CLOCK_QOS, LATCHED_QOS, STREAM_QOS
 
 from ..config import CONFIG_KEYS, ConfigError, RunConfig
-from ..core import EquilibriumError
+from ..core import EquilibriumError, IntegrationError
 from ..runner import SimulationRunner
 
 DESCRIPTIONS: dict[str, str] = {
@@ -85,13 +89,14 @@ class SimNode(Node):
         super().__init__("tether_sim", **kwargs)
         defaults = RunConfig().to_mapping()
         for key in CONFIG_KEYS:
-            descriptor = ParameterDescriptor(description=DESCRIPTIONS[key])
+            # types are checked by RunConfig, which names the key (and takes 80000 for 80000.0)
+            descriptor = ParameterDescriptor(description=DESCRIPTIONS[key], dynamic_typing=True)
             if key in RANGES:
                 target = "floating_point_range" if isinstance(RANGES[key], FloatingPointRange) else "integer_range"
                 setattr(descriptor, target, [RANGES[key]])
             self.declare_parameter(key, defaults[key], descriptor)
-        self.declare_parameter(
-            "frame_id", conversions.FRAME_ID, ParameterDescriptor(description="frame of all outputs")
+        self.declare_parameter(  # read-only: a change is refused naming it, whatever the type
+            "frame_id", conversions.FRAME_ID, ParameterDescriptor(description="frame of all outputs", read_only=True)
         )
         self.declare_parameter(
             "start_after_subscribers",
@@ -102,9 +107,9 @@ class SimNode(Node):
                 integer_range=[IntegerRange(from_value=0, to_value=100)],
             ),
         )
-        values = {key: self.get_parameter(key).value for key in CONFIG_KEYS}
+        values = {key: _value(self.get_parameter(key).value) for key in CONFIG_KEYS}
         config = RunConfig().with_values(values)  # start-up: a bad file stops the node with the reason
-        self.runner = SimulationRunner(config)
+        self.runner = start_run(config, [k for k in CONFIG_KEYS if values[k] != defaults[k]])
         self.frame_id = str(self.get_parameter("frame_id").value)
         self._wanted_subscribers = int(self.get_parameter("start_after_subscribers").value)
         self._hold_until = time.monotonic() + START_HOLD_LIMIT_S
@@ -207,18 +212,18 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ parameters and services
     def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
-        changes = {p.name: p.value for p in parameters if p.name in CONFIG_KEYS}
+        changes = {p.name: _value(p.value) for p in parameters if p.name in CONFIG_KEYS}
         fixed = [p.name for p in parameters if p.name in ("frame_id", "start_after_subscribers")]
         if fixed:
             return SetParametersResult(successful=False, reason=f"{fixed[0]}: fixed at start-up")
         try:
             config = self.runner.config.with_values(changes)
             if set(changes) - PACING_KEYS:
-                runner = SimulationRunner(config)  # built completely before it replaces the running one
+                runner = start_run(config, changes)  # built completely before it replaces the running one
             else:
                 runner = self.runner
                 runner.config = config
-        except (ConfigError, EquilibriumError) as error:
+        except ConfigError as error:
             return SetParametersResult(successful=False, reason=str(error))
         old_rate = self.runner.config.publish_rate_hz
         self.runner = runner
@@ -249,15 +254,33 @@ class SimNode(Node):
         return response
 
 
+def _value(value: Any) -> Any:
+    """A parameter value as RunConfig takes it (arrays set over the parameter services come as array.array)."""
+    return list(value) if isinstance(value, array.array) else value
+
+
+def start_run(config: RunConfig, keys: Iterable[str]) -> SimulationRunner:
+    """The run of a configuration; ConfigError naming the keys when it cannot start (no equilibrium, or
+    an initial state the integrator cannot take)."""
+    try:
+        return SimulationRunner(config)
+    except (EquilibriumError, IntegrationError, ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+        raise ConfigError(", ".join(keys) or "configuration", f"the run cannot start: {error}") from None
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except _rclpy.RCLError as error:  # a parameter file that is missing or does not parse
+        print(f"tether_sim: error: {error}", flush=True)
+        raise SystemExit(2) from None
     node = None
     try:
         node = SimNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ConfigError as error:
+    except (ConfigError, InvalidParameterTypeException, InvalidParameterValueException) as error:
         print(f"tether_sim: error: {error}", flush=True)
         raise SystemExit(2) from None
     finally:
