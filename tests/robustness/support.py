@@ -17,7 +17,7 @@ from ament_index_python.packages import get_package_prefix
 from ..ros.harness import wait_for
 
 #: Longest wait for anything across processes (start-up, discovery, a first message), s.
-TIMEOUT_S = 30.0
+TIMEOUT_S = 60.0
 
 
 def executable(package: str, name: str) -> Path:

@@ -5,10 +5,14 @@ analysis node refuses states with non-finite values."""
 from __future__ import annotations
 
 import math
+import signal
 import time
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool, Trigger
 
 from tether_msgs.msg import Spectrum, TetherState
@@ -17,6 +21,7 @@ from tether_msgs_py import conversions, names
 from tether_msgs_py.qos import STREAM_QOS
 from tether_sim.config import RunConfig
 from tether_sim.core import EquilibriumError, TetherModel, solve_equilibrium
+from tether_sim.nodes.sim import SimNode
 
 from ..ros.harness import call, wait_for
 from .support import TIMEOUT_S, alive_or_fail
@@ -55,8 +60,9 @@ def test_a_blow_up_in_the_sim_process_is_reported_paused_and_reset(processes, gr
     first = errors_since(started)[0]
     assert "non-finite" in first.message, first.message
     sim_time = float(next(kv.value for kv in first.values if kv.key == "sim_time_s"))
-    assert states and all(finite for _, _, finite in states), "a non-finite state reached tether/state"
-    assert max(t for _, t, _ in states) <= sim_time + 1e-6
+    # (the client may match the sim only after the blow-up: discovery takes up to 2.5 s on loopback)
+    assert all(finite for _, _, finite in states), "a non-finite state reached tether/state"
+    assert all(t <= sim_time + 1e-6 for _, t, _ in states)
 
     # paused: no state after the failure, the next diagnostics still say ERROR, resuming is refused
     wait_for(lambda: len([t for t, _ in statuses if t > failed_at + 0.05]) >= 1, 5.0, "the next diagnostics")
@@ -129,3 +135,49 @@ def test_a_heavy_tether_has_a_converged_equilibrium_or_none():
         assert "equilibrium" in str(error)
         return
     assert equilibrium.summary()["residual"] < 1e-6
+
+
+def test_a_change_without_equilibrium_is_refused_and_the_sim_runs_on(graph):
+    """The same heavy tether set on a running sim: refused at once naming the key, the old run goes on."""
+    values = {"rate_factor": 500.0, "publish_rate_hz": 20.0, "nodes": 8}
+    sim = graph.add(
+        SimNode(context=graph.context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
+    )
+    states: list[float] = []
+    graph.node("heavy_watcher").create_subscription(
+        TetherState, names.STATE_TOPIC, lambda m: states.append(conversions.from_time(m.header.stamp)), STREAM_QOS
+    )
+    wait_for(lambda: len(states) >= 3, TIMEOUT_S, "the sim publishing")
+    before = sim.runner.config
+    start = time.monotonic()
+    result = sim.set_parameters([Parameter("linear_density_kg_m", value=1.0)])[0]
+    assert time.monotonic() - start < 5.0
+    assert not result.successful and "linear_density_kg_m" in result.reason and "equilibrium" in result.reason
+    assert sim.runner.config == before
+    n = len(states)
+    wait_for(lambda: len(states) >= n + 3, TIMEOUT_S, "the sim still publishing")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="SimulationRunner.advance bounds the work of a tick only at rate_factor 0: with rk4 and a stiff "
+    "configuration (damping 1e5 kg/s: stable step 7.6e-7, 1.6e5 steps per 0.1 s tick at rate 1000) one tick "
+    "takes minutes and the node answers nothing meanwhile",
+)
+def test_a_stiff_configuration_leaves_the_sim_process_responsive(processes, graph):
+    sim = processes("tether_sim", "sim", "-p", "nodes:=8", "-p", "rate_factor:=1000.0", "-p", "publish_rate_hz:=10.0")
+    node = graph.node("stiff_client")
+    states: list[float] = []
+    node.create_subscription(TetherState, names.STATE_TOPIC, lambda m: states.append(time.monotonic()), STREAM_QOS)
+    setter = node.create_client(SetParameters, "/tether_sim/set_parameters")
+    pause = node.create_client(SetBool, names.PAUSE_SERVICE)
+    wait_for(lambda: states, TIMEOUT_S, "the sim publishing")
+    request = SetParameters.Request(parameters=[Parameter("damping_kg_s", value=1e5).to_parameter_msg()])
+    try:
+        result = call(node, setter, request, timeout_s=TIMEOUT_S).results[0]
+        assert result.successful, result.reason  # a valid value: damping needs small steps, not a refusal
+        changed = time.monotonic()
+        wait_for(lambda: [t for t in states if t > changed + 1.0], 5.0, "states with the stiff configuration")
+        assert call(node, pause, SetBool.Request(data=True), timeout_s=5.0).success
+    finally:
+        sim.stop(signal.SIGKILL)  # a tick that does not return does not see SIGINT either

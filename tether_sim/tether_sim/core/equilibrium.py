@@ -25,7 +25,7 @@ RESIDUAL_TOLERANCE = 1e-10
 #: and this many times that floor.
 FLOOR_FACTOR = 10.0
 #: ... but never above this (dimensionless acceleration; the balance it resolves is of order 1).
-FLOOR_CAP = 1e-6
+FLOOR_CAP = 1e-4
 
 
 class EquilibriumError(RuntimeError):

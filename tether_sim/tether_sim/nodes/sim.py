@@ -169,6 +169,12 @@ class SimNode(Node):
             "tension": snap.tension_n, "strain": snap.strain,
         }  # fmt: skip
         t = snap.sim_time_s
+        if not all(np.all(np.isfinite(a)) for a in arrays.values()):  # a finite state can still overflow
+            self.runner.failure = f"non-finite tension or strain at t = {t:.6g} s (the run diverged)"
+            self.runner.paused = True
+            self.get_logger().error(f"simulation paused: {self.runner.failure}")
+            self._publish_diagnostics()
+            return
         self.state_pub.publish(
             conversions.state_to_msg(t, arrays, snap.jacobi_integral_j, snap.step_count, self.frame_id)
         )
