@@ -7,7 +7,10 @@ Simulation speed is measured on the paper's 80 km / 1000 kg case with full aerod
 "N = 40, L = 5" cannot be integrated on uniform nodes (the one-sided end stencils carry a growing
 spurious mode, README), so the N = 40 case uses L = 3 on uniform nodes; the project's default grid
 (20 global Chebyshev nodes) is measured beside it. Accuracy is the subsatellite position after one
-orbit against DOP853 at rtol 1e-12.
+orbit against DOP853 at rtol 1e-12. The speed-up against solve_ivp's RK45 (rtol 1e-8) is taken at
+equal accuracy: RK4 runs at the largest step whose tip error is no larger than RK45's, and both
+integrate model.rhs (the compiled right-hand side where numba is installed; the ratio against the
+numpy right-hand side is printed beside it).
 """
 
 from __future__ import annotations
@@ -59,42 +62,97 @@ def tip_m(model: TetherModel, state: np.ndarray) -> np.ndarray:
     return np.array([state[n - 1], state[2 * n - 1]]) * model.parameters.length_m
 
 
+#: RK4 step fractions (of the default, stability-set step) tried for the equal-accuracy comparison.
+STEP_FRACTIONS = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.0625)
+#: dopri5 tolerances tried for it (the baseline's first).
+DOPRI5_RTOLS = (1e-8, 7e-9, 5e-9, 3e-9, 2e-9, 1e-9)
+
+
+def rk4_orbit(model: TetherModel, y0: np.ndarray, fraction: float = 1.0) -> tuple[float, np.ndarray, int]:
+    """Wall time, final state and step count of one orbit of RK4 at fraction x the default step."""
+    stepper = make_stepper("rk4", model, y0)
+    stepper = make_stepper("rk4", model, y0, step_size=fraction * stepper.step_size)
+    wall, y = timed(lambda: stepper.advance_to(ORBIT))
+    return wall, y, stepper.nsteps
+
+
 def simulation_speed(out: dict, log: Callable[[str], None]) -> None:
-    model = TetherModel(TetherParameters(), Discretization(40, 3, "uniform"))
+    grid = Discretization(40, 3, "uniform")
+    model = TetherModel(TetherParameters(), grid)  # compiled right-hand side where numba is installed
+    numpy_model = TetherModel(TetherParameters(), grid, backend="numpy")
+    compiled = model.compiled_rhs is not None
     y0 = perturbed(model)
+    rk4_orbit(model, y0, 0.01)  # loads the compiled kernels (cached on disk after the first run)
+    make_stepper("dopri5", model, y0).advance_to(0.01)
     ref_s, ref = timed(
         lambda: scipy.integrate.solve_ivp(model.rhs, (0, ORBIT), y0, method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
     )
-    wall, y = timed(lambda: make_stepper("rk4", model, y0).advance_to(ORBIT))
-    error = float(np.max(np.abs(tip_m(model, y) - tip_m(model, ref))))
-    base_s, base = timed(
-        lambda: scipy.integrate.solve_ivp(model.rhs, (0, ORBIT), y0, method="RK45", rtol=1e-8, atol=1e-10).y[:, -1]
-    )
-    base_error = float(np.max(np.abs(tip_m(model, base) - tip_m(model, ref))))
+
+    def error_m(state: np.ndarray) -> float:
+        return float(np.max(np.abs(tip_m(model, state) - tip_m(model, ref))))
+
+    wall, y, steps = rk4_orbit(model, y0)
+    numpy_wall, numpy_y, _ = rk4_orbit(numpy_model, y0)
     period = model.parameters.orbit_period_s
     out.update(
-        orbit_wall_s=wall,
-        real_time_factor=period / wall,
-        speedup_vs_rk45=base_s / wall,
-        orbit_tip_error_m=error,
-        rk45_orbit_wall_s=base_s,
-        rk45_tip_error_m=base_error,
+        orbit_wall_s=wall, real_time_factor=period / wall, orbit_steps=steps, orbit_tip_error_m=error_m(y),
+        orbit_wall_s_numpy=numpy_wall, compiled_speedup=numpy_wall / wall, compiled_kernel=compiled,
+        compiled_vs_numpy_state_difference=float(np.max(np.abs(y - numpy_y))),
+    )  # fmt: skip
+    log(
+        f"one orbit ({period:.0f} s), N = 40, L = 3 uniform, rk4 at its default step ({steps} steps): "
+        f"{wall:.3f} s (x{period / wall:.0f} real time), tip error {error_m(y):.2e} m; "
+        f"numpy right-hand side {numpy_wall:.3f} s -> compiled x{numpy_wall / wall:.1f} "
+        f"(states differ by {out['compiled_vs_numpy_state_difference']:.1e}; reference DOP853 1e-12: {ref_s:.1f} s)"
     )
-    log(f"one orbit ({period:.0f} s), N = 40, L = 3 uniform, rk4: {wall:.3f} s (x{period / wall:.0f} real time), "
-        f"tip error {error:.2e} m; RK45 rtol 1e-8: {base_s:.3f} s, tip error {base_error:.2e} m "
-        f"-> speed-up {base_s / wall:.2f} (reference DOP853 1e-12: {ref_s:.1f} s)")  # fmt: skip
+
+    for label, fun in (("", model.rhs), ("_numpy_rhs", numpy_model.rhs)):
+        base_s, base = timed(
+            lambda fun=fun: scipy.integrate.solve_ivp(fun, (0, ORBIT), y0, method="RK45", rtol=1e-8, atol=1e-10)
+        )
+        base = base.y[:, -1]
+        out[f"rk45_orbit_wall_s{label}"] = base_s
+    base_error = error_m(base)
+    out["rk45_tip_error_m"] = base_error
+    # Equal accuracy: the largest RK4 step, and the loosest dopri5 tolerance, whose tip error is no
+    # worse than the baseline's; the faster of the two is the project's answer to the baseline.
+    for fraction in STEP_FRACTIONS:
+        rk4_wall, matched, rk4_steps = rk4_orbit(model, y0, fraction)
+        if error_m(matched) <= base_error:
+            break
+    rk4_error = error_m(matched)
+    for rtol in DOPRI5_RTOLS:
+        stepper = make_stepper("dopri5", model, y0, rtol=rtol, atol=1e-2 * rtol)
+        dopri5_wall, matched = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
+        if error_m(matched) <= base_error:
+            break
+    dopri5_error = error_m(matched)
+    best_wall = min(rk4_wall, dopri5_wall)
+    out.update(
+        speedup_vs_rk45=out["rk45_orbit_wall_s"] / best_wall,
+        speedup_vs_rk45_numpy_rhs=out["rk45_orbit_wall_s_numpy_rhs"] / best_wall,
+        rk4_matched_step_fraction=fraction, rk4_matched_wall_s=rk4_wall, rk4_matched_tip_error_m=rk4_error,
+        dopri5_matched_rtol=rtol, dopri5_matched_wall_s=dopri5_wall, dopri5_matched_tip_error_m=dopri5_error,
+    )  # fmt: skip
+    log(f"equal accuracy against solve_ivp RK45 rtol 1e-8 (tip error {base_error:.2e} m; "
+        f"{out['rk45_orbit_wall_s']:.3f} s on model.rhs, {out['rk45_orbit_wall_s_numpy_rhs']:.3f} s on the numpy "
+        f"right-hand side): rk4 at {fraction:g} x its step ({rk4_steps} steps) {rk4_wall:.3f} s, tip error "
+        f"{rk4_error:.2e} m; dopri5 rtol {rtol:g} ({stepper.nsteps} steps, {stepper.rejected} rejected) "
+        f"{dopri5_wall:.3f} s, tip error {dopri5_error:.2e} m -> speed-up {out['speedup_vs_rk45']:.1f} "
+        f"({out['speedup_vs_rk45_numpy_rhs']:.1f} against the numpy right-hand side)")  # fmt: skip
+
     default = TetherModel(TetherParameters(), Discretization())
-    wall_default, _ = timed(lambda: make_stepper("rk4", default, perturbed(default)).advance_to(ORBIT))
-    out["orbit_wall_s_default_grid"] = wall_default
-    log(f"one orbit, default grid (20 global Chebyshev nodes), rk4: {wall_default:.3f} s")
+    out["orbit_wall_s_default_grid"] = rk4_orbit(default, perturbed(default))[0]
+    log(f"one orbit, default grid (20 global Chebyshev nodes), rk4: {out['orbit_wall_s_default_grid']:.3f} s")
     sizes, walls = (20, 40, 80, 115), []
     for n in sizes:
         m = TetherModel(TetherParameters(), Discretization(n, 3, "uniform"))
-        walls.append(timed(lambda m=m: make_stepper("rk4", m, perturbed(m)).advance_to(ORBIT))[0])
+        walls.append(rk4_orbit(m, perturbed(m))[0])
     exponent = float(np.polyfit(np.log(sizes), np.log(walls), 1)[0])
     out.update(orbit_wall_s_n115=walls[-1], cost_exponent_n=exponent)
-    log("orbit wall time, L = 3 uniform, N = " + ", ".join(f"{n}: {w:.2f} s" for n, w in zip(sizes, walls, strict=True))
-        + f"; cost ~ N^{exponent:.2f}")  # fmt: skip
+    log("orbit wall time, L = 3 uniform, rk4 at its default step, N = "
+        + ", ".join(f"{n}: {w:.3f} s" for n, w in zip(sizes, walls, strict=True))
+        + f"; cost ~ N^{exponent:.2f} (the stable step shrinks as 1/N, the work per step grows as N)")  # fmt: skip
 
 
 def work_precision(out: dict, log: Callable[[str], None]) -> None:
@@ -104,11 +162,18 @@ def work_precision(out: dict, log: Callable[[str], None]) -> None:
     y0 = Perturbation(tip_velocity_m_s=(0.3, 0.5)).apply(model, eq.state)
     h0, scale = model.jacobi_integral(y0), model.jacobi_integral(y0) - model.jacobi_integral(eq.state)
     rows = {}
-    for name, kwargs in (("rk4", {}), ("rational_rk", {}), ("dop853", {"rtol": 1e-10, "atol": 1e-12}),
+    for name, kwargs in (("rk4", {}), ("rational_rk", {}), ("dopri5", {"rtol": 1e-8, "atol": 1e-10}),
+                         ("dopri5", {"rtol": 1e-10, "atol": 1e-12}), ("dop853", {"rtol": 1e-10, "atol": 1e-12}),
                          ("radau", {"rtol": 1e-8, "atol": 1e-10}), ("bdf", {"rtol": 1e-8, "atol": 1e-10})):  # fmt: skip
         wall, y = timed(lambda name=name, kwargs=kwargs: make_stepper(name, model, y0, **kwargs).advance_to(ORBIT))
+        label = f"{name} {kwargs['rtol']:g}" if kwargs else name
+        rows[label] = {"wall_s": wall, "jacobi_drift": abs(model.jacobi_integral(y) - h0) / scale}
+        log(f"  {label:<16} {wall:8.3f} s   Jacobi drift / perturbation energy {rows[label]['jacobi_drift']:.2e}")
+    for fraction in (0.5, 0.25):
+        wall, y, _ = rk4_orbit(model, y0, fraction)
+        name = f"rk4 x{fraction:g} step"
         rows[name] = {"wall_s": wall, "jacobi_drift": abs(model.jacobi_integral(y) - h0) / scale}
-        log(f"  {name:<12} {wall:8.3f} s   Jacobi drift / perturbation energy {rows[name]['jacobi_drift']:.2e}")
+        log(f"  {name:<16} {wall:8.3f} s   Jacobi drift / perturbation energy {rows[name]['jacobi_drift']:.2e}")
     out["work_precision"] = rows
 
 

@@ -7,12 +7,13 @@ FROM ros:jazzy-ros-base
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 ENV DEBIAN_FRONTEND=noninteractive
 
-# Numerics and plotting from Ubuntu (rclpy and the generated interfaces are compiled against Ubuntu's
+# Numerics (numba: the compiled right-hand side) and plotting from Ubuntu (rclpy and the generated interfaces are compiled against Ubuntu's
 # numpy), the MCAP storage plugin of rosbag2 (`ros2 bag info/play` of the recordings), and tini, which
 # forwards the stop signal to the node behind `ros2 run`.
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
         python3-matplotlib \
+        python3-numba \
         python3-numpy \
         python3-pip \
         python3-scipy \

@@ -9,6 +9,7 @@
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tether_msgs</exec_depend>
   <exec_depend>tether_msgs_py</exec_depend>

@@ -19,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels
 from .atmosphere import Atmosphere, TabulatedAtmosphere
 from .parameters import CharacteristicProducts, TetherParameters
 from .quadrature import (
@@ -29,6 +30,8 @@ from .quadrature import (
 )
 
 Reading = Literal["paper", "consistent"]
+#: How rhs evaluates a single real state: "auto" (compiled where available), "numpy", "compiled".
+Backend = Literal["auto", "numpy", "compiled"]
 Array = NDArray
 
 #: Step of the complex-step derivative: exact to round-off for any step below ~1e-20.
@@ -126,12 +129,18 @@ def grid_operators(nodes: int, stencil: int, distribution: NodeDistribution) -> 
 
 @dataclass
 class TetherModel:
-    """Eqs. (14)-(18) with boundary conditions (5) and (17), discretized by differential quadrature."""
+    """Eqs. (14)-(18) with boundary conditions (5) and (17), discretized by differential quadrature.
+
+    backend: "numpy" evaluates everything with the vectorized reference; "compiled" evaluates a
+    single real state with the compiled twin of `kernels` (an error where it is unavailable);
+    "auto" uses it where available.  Batches and complex states (the Jacobian) are numpy always.
+    """
 
     parameters: TetherParameters = field(default_factory=TetherParameters)
     discretization: Discretization = field(default_factory=Discretization)
     options: ModelOptions = field(default_factory=ModelOptions)
     atmosphere: Atmosphere = field(default_factory=TabulatedAtmosphere.ussa1976)
+    backend: Backend = "auto"
 
     def __post_init__(self) -> None:
         d = self.discretization
@@ -161,7 +170,7 @@ class TetherModel:
         self.state_size = 4 * self.moving_nodes
         pi = self.products
         p = self.parameters
-        self._tether_drag = pi.Pi_A if self.options.tether_aerodynamics else 0.0
+        self.tether_drag_coefficient = pi.Pi_A if self.options.tether_aerodynamics else 0.0
         self.tip_drag_coefficient = (
             p.sea_level_density_kg_m3
             * p.subsatellite_drag_coefficient
@@ -170,8 +179,20 @@ class TetherModel:
             if self.options.subsatellite_aerodynamics
             else 0.0
         )  # Pi_A Pi_C, kept finite when C_d = 0
-        self._damping = pi.Pi_d if self.options.damping else 0.0
+        self.damping_coefficient = pi.Pi_d if self.options.damping else 0.0
         self._colouring: tuple | bool | None = None  # found on the first Jacobian
+        self.compiled_rhs = self._compile()
+
+    def _compile(self) -> kernels.CompiledRhs | None:
+        if self.backend not in ("auto", "numpy", "compiled"):
+            raise ValueError(f"backend: unknown '{self.backend}' (auto, numpy or compiled)")
+        if self.backend == "numpy":
+            return None
+        compiled = kernels.compile_rhs(self)
+        if self.backend == "compiled" and compiled is None:
+            reason = "numba is not installed" if not kernels.AVAILABLE else "it does not cover this configuration"
+            raise ValueError(f"backend: no compiled right-hand side ({reason}); use 'numpy' or 'auto'")
+        return compiled
 
     # ------------------------------------------------------------------ state layout
     def split(self, state: Array) -> tuple[Array, Array, Array, Array]:
@@ -209,13 +230,16 @@ class TetherModel:
         stretch = np.sqrt(xs * xs + ys * ys)
         strain = (dxs * (2.0 + dxs) + ys * ys) / (stretch + 1.0)
         tension = self.products.Pi_S * strain
-        if self._damping:
+        if self.damping_coefficient:
             strain_rate = (xs * (self._d_free @ u) + ys * (self._d_free @ v)) / stretch
-            tension = tension + self._damping * (self.cumulative_matrix @ strain_rate)
+            tension = tension + self.damping_coefficient * (self.cumulative_matrix @ strain_rate)
         return strain, stretch, tension, xs, ys
 
     def rhs(self, t: float, state: Array) -> Array:
         """d xi / dt, eqs. (14)-(17); autonomous (t is accepted for solver interfaces)."""
+        compiled = self.compiled_rhs
+        if compiled is not None and isinstance(state, np.ndarray) and state.dtype == np.float64 and state.ndim == 1:
+            return compiled.function(compiled.data, state)
         if self.options.massless_tether:
             return self._rhs_massless(state)
         if self.options.reading == "paper":
@@ -234,8 +258,8 @@ class TetherModel:
         ay = -2.0 * u
         ax[:-1] += (self._d_interior @ fx) / stretch[1:-1]
         ay[:-1] += (self._d_interior @ fy) / stretch[1:-1]
-        density = self.density(x) if self._tether_drag or self.tip_drag_coefficient else None
-        if self._tether_drag:
+        density = self.density(x) if self.tether_drag_coefficient or self.tip_drag_coefficient else None
+        if self.tether_drag_coefficient:
             ay[:-1] += self._tether_drag_y(x[:-1], u[:-1], v[:-1], xs[1:-1] / stretch[1:-1], density[:-1])
         tip_x, tip_y = self._tip_drag(x, u, v, density)
         ax[-1] += pi.Pi_M * (tip_x - fx[-1])
@@ -257,8 +281,8 @@ class TetherModel:
         w = w.reshape(w.shape + (1,) * (x.ndim - 1))
         force_x = -(self._d_free.T @ (w * tension * xs / stretch))
         force_y = -(self._d_free.T @ (w * tension * ys / stretch))
-        density = self.density(x) if self._tether_drag or self.tip_drag_coefficient else None
-        if self._tether_drag:  # drag per unit current length x (1 + eps)
+        density = self.density(x) if self.tether_drag_coefficient or self.tip_drag_coefficient else None
+        if self.tether_drag_coefficient:  # drag per unit current length x (1 + eps)
             force_y += w[1:] * self._tether_drag_y(x, u, v, xs[1:], density)
         tip_x, tip_y = self._tip_drag(x, u, v, density)
         force_x[-1] += tip_x
@@ -272,7 +296,7 @@ class TetherModel:
         """Y~ of eq. (16a), -Pi_A (dx/ds) rho~ V~ [v~ - Pi_omega (Pi_l - x~)], with C_x = 0 (eq. 13)."""
         wind = self._relative_wind(x, v)
         speed = np.sqrt(wind * wind + u * u)
-        return -self._tether_drag * normal * density * speed * wind
+        return -self.tether_drag_coefficient * normal * density * speed * wind
 
     def _tip_drag(self, x: Array, u: Array, v: Array, density: Array | None) -> tuple[Array | float, Array | float]:
         """X~_l, Y~_l of eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l)); density: rho~
@@ -290,8 +314,8 @@ class TetherModel:
         length = np.sqrt(x * x + y * y)
         pi = self.products
         tension_over_mass = pi.Pi_M * pi.Pi_S * (length - 1.0)  # tau/(M omega^2 l0)
-        if self._damping:
-            tension_over_mass = tension_over_mass + pi.Pi_M * self._damping * (x * u + y * v) / length
+        if self.damping_coefficient:
+            tension_over_mass = tension_over_mass + pi.Pi_M * self.damping_coefficient * (x * u + y * v) / length
         tip_x, tip_y = self._tip_drag(x, u, v, self.density(x) if self.tip_drag_coefficient else None)
         ax = 2.0 * v + 3.0 * x + pi.Pi_M * tip_x - tension_over_mass * x / length
         ay = -2.0 * u + pi.Pi_M * tip_y - tension_over_mass * y / length
@@ -337,8 +361,8 @@ class TetherModel:
             x, y, u, v = self.split(state)
             length = np.sqrt(x * x + y * y)
             tau = self.products.Pi_S * (length - 1.0)
-            if self._damping:
-                tau = tau + self._damping * (x * u + y * v) / length
+            if self.damping_coefficient:
+                tau = tau + self.damping_coefficient * (x * u + y * v) / length
             return np.full(self.s0.shape, tau[0])
         return self._tension_field(state)[2]
 

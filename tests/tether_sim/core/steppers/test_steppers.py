@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tether_sim.core import IntegrationError, Perturbation, make_stepper
-from tether_sim.core.steppers import RationalRungeKutta, RungeKutta4, ScipyStepper, stable_step
+from tether_sim.core.steppers import DormandPrince45, RationalRungeKutta, RungeKutta4, ScipyStepper, stable_step
 
 from ..helpers import model, spectrum
 
@@ -63,7 +63,7 @@ def test_scipy_stepper_interpolates_inside_its_last_step():
 @pytest.mark.parametrize(
     ("integrator", "tolerance"),
     # the rational RK is of second order: at its default step it is the least accurate
-    [("rational_rk", 1e-5), ("rk4", 1e-6), ("radau", 1e-6), ("bdf", 1e-6), ("rk45", 1e-6)],
+    [("rational_rk", 1e-5), ("rk4", 1e-6), ("dopri5", 1e-6), ("radau", 1e-6), ("bdf", 1e-6), ("rk45", 1e-6)],
 )
 def test_every_integrator_follows_the_tether(integrator, tolerance, report):
     m = model()
@@ -96,3 +96,52 @@ def test_rejects_bad_arguments():
         RungeKutta4(pendulum, 0.0, np.array([1.0, 0.0]), 0.0)
     with pytest.raises(ValueError, match="finite"):
         RungeKutta4(pendulum, 0.0, np.array([np.nan, 0.0]), 0.1)
+
+
+def test_dopri5_error_follows_its_tolerance(report):
+    """The local error per unit step is held at rtol: the global error on the pendulum falls with
+    the tolerance like rtol (within a factor of 10 of it here), at the cost of ~rtol^(-1/5) steps."""
+    reference = exact_pendulum(10.0)
+    rows = []
+    for rtol in (1e-6, 1e-8, 1e-10):
+        stepper = DormandPrince45(pendulum, 0.0, np.array([1.0, 0.0]), rtol=rtol, atol=rtol)
+        error = np.linalg.norm(stepper.advance_to(10.0) - reference)
+        rows.append((rtol, error, stepper.nsteps))
+        assert error < 10 * rtol * 10.0
+    report(
+        "dopri5 on the pendulum over t = 10: "
+        + ", ".join(f"rtol {r:g}: error {e:.1e} in {n} steps" for r, e, n in rows)
+    )
+    ratios = [rows[i + 1][2] / rows[i][2] for i in range(2)]
+    assert all(100**0.2 * 0.7 < r < 100**0.2 * 1.5 for r in ratios)  # steps ~ rtol^(-1/5)
+
+
+def test_dopri5_takes_the_steps_of_scipys_rk45():
+    """Same pair, same control: the accepted steps match scipy's RK45 to within a few."""
+    import scipy.integrate
+
+    m = model()
+    eq = spectrum(m)[1]
+    y0 = Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(m, eq.state)
+    ours = make_stepper("dopri5", m, y0, rtol=1e-8, atol=1e-10)
+    theirs = scipy.integrate.solve_ivp(m.rhs, (0.0, 1.0), y0, method="RK45", rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(ours.advance_to(1.0), theirs.y[:, -1], rtol=0, atol=1e-8)
+    assert abs(ours.nsteps - (theirs.t.size - 1)) <= 3
+
+
+def test_dopri5_lands_on_targets_and_bounds_its_work():
+    step = DormandPrince45(pendulum, 0.0, np.array([1.0, 0.0]), rtol=1e-9, atol=1e-9)
+    for t in (0.013, 0.5, 0.5, 2.0):
+        np.testing.assert_allclose(step.advance_to(t), exact_pendulum(t), atol=1e-8)
+        assert step.t == t
+    assert step.step_toward(100.0, 3) == 3 and step.t < 100.0
+    with pytest.raises(ValueError, match="rtol"):
+        DormandPrince45(pendulum, 0.0, np.array([1.0, 0.0]), rtol=0.0)
+
+
+def test_dopri5_gives_up_on_a_singularity():
+    """y' = y^2 from y = 1 blows up at t = 1: the step size collapses and the stepper says so."""
+    step = DormandPrince45(lambda t, y: y * y, 0.0, np.array([1.0]), rtol=1e-8, atol=1e-8)
+    with pytest.raises(IntegrationError, match=r"step size|non-finite"):
+        step.advance_to(2.0)
+    assert step.status == "failed" and abs(step.t - 1.0) < 1e-3

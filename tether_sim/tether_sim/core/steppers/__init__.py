@@ -7,12 +7,13 @@ from numpy.typing import NDArray
 
 from ..model import TetherModel
 from .base import FixedStepStepper, IntegrationError, Stepper
+from .dormand_prince import DormandPrince45
 from .rational_runge_kutta import RationalRungeKutta
 from .runge_kutta4 import RungeKutta4
 from .scipy_solver import SCIPY_METHODS, ScipyStepper
 
 FIXED_STEP = {"rational_rk": RationalRungeKutta, "rk4": RungeKutta4}
-INTEGRATORS = tuple(FIXED_STEP) + tuple(SCIPY_METHODS)
+INTEGRATORS = (*FIXED_STEP, DormandPrince45.name, *SCIPY_METHODS)
 
 #: Stability interval of classical RK4 on the imaginary axis, 2 sqrt(2).
 RK4_IMAGINARY_LIMIT = 2.0 * np.sqrt(2.0)
@@ -37,7 +38,11 @@ def make_stepper(
     if integrator in FIXED_STEP:
         method = FIXED_STEP[integrator]
         h = stable_step(model, y0, method.default_step_fraction) if step_size is None else step_size
+        if method is RungeKutta4:
+            return RungeKutta4(model.rhs, t0, y0, h, kernel=model.compiled_rhs)
         return method(model.rhs, t0, y0, h)
+    if integrator == DormandPrince45.name:
+        return DormandPrince45(model.rhs, t0, y0, rtol=rtol, atol=atol, kernel=model.compiled_rhs)
     if integrator in SCIPY_METHODS:
         return ScipyStepper(
             integrator, model.rhs, t0, y0, rtol=rtol, atol=atol, jacobian=lambda t, y: model.jacobian(y)
@@ -47,6 +52,7 @@ def make_stepper(
 
 __all__ = [
     "INTEGRATORS",
+    "DormandPrince45",
     "FixedStepStepper",
     "IntegrationError",
     "RationalRungeKutta",

@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 Status = Literal["running", "failed"]
+#: max_steps of step_toward that means no limit.
+UNLIMITED_STEPS = 2**62
 RhsFunction = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
 
 
@@ -65,16 +67,30 @@ class Stepper(ABC):
         if t < self._t_output - 1e-12 * max(1.0, abs(self._t_output)):
             raise ValueError(f"advance_to: t = {t} is before the last output time {self._t_output}")
         self._t_output = t
-        while self.t < t and self.status == "running":
-            with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
-                self._step_impl(t)
-            self._check()
+        if self.status == "running":
+            self.step_toward(t, UNLIMITED_STEPS)
         if self.status != "running":
             raise IntegrationError(f"{self.name}: {self.message}")
         return self._state_at(t)
 
-    def _check(self) -> None:
-        self.nsteps += 1
+    def step_toward(self, t_limit: float, max_steps: int) -> int:
+        """Take up to max_steps steps toward t_limit; returns how many were taken.
+
+        Fixed-step methods land on t_limit; adaptive ones may step past it (advance_to then
+        interpolates).  This is how a caller bounds the work of one call, e.g. per timer tick.
+        """
+        if self.status != "running":
+            raise IntegrationError(f"{self.name}: cannot step a {self.status} integration ({self.message})")
+        steps = 0
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
+            while steps < max_steps and self.t < t_limit:
+                self._step_impl(t_limit)
+                self._check()
+                steps += 1
+        return steps
+
+    def _check(self, steps: int = 1) -> None:
+        self.nsteps += steps
         if not np.all(np.isfinite(self.y)):
             self.status = "failed"
             self.message = f"non-finite state at t = {self.t:.6g} after {self.nsteps} steps (step too large?)"
@@ -107,6 +123,31 @@ class FixedStepStepper(Stepper):
         h = remaining if lands else self.step_size
         self.y = self._advance(self.t, self.y, h)
         self.t = t_limit if lands else self.t + h
+
+    def step_toward(self, t_limit: float, max_steps: int) -> int:
+        if self.status != "running":
+            raise IntegrationError(f"{self.name}: cannot step a {self.status} integration ({self.message})")
+        with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
+            steps = self._full_steps(t_limit, max_steps)
+            self._check(steps)
+            if steps < max_steps and self.t < t_limit:  # the last, shortened step lands on t_limit
+                self._step_impl(t_limit)
+                self._check()
+                steps += 1
+        return steps
+
+    def _full_steps(self, t_limit: float, max_steps: int) -> int:
+        """Steps of the full length h while t + h stays short of t_limit, at most max_steps,
+        stopping after a non-finite state; returns how many (nsteps is counted by the caller)."""
+        steps = 0
+        h = self.step_size
+        while steps < max_steps and t_limit - self.t > h * (1.0 + 1e-9):
+            self.y = self._advance(self.t, self.y, h)
+            self.t += h
+            steps += 1
+            if not np.all(np.isfinite(self.y)):
+                break
+        return steps
 
     @abstractmethod
     def _advance(self, t: float, y: NDArray[np.float64], h: float) -> NDArray[np.float64]:

@@ -1,0 +1,206 @@
+"""Compiled right-hand side of the discretized model (numba), the numpy path's fast twin.
+
+`TetherModel.rhs` in numpy is the reference: it is vectorized over batches of (complex) states
+for the exact Jacobian, and every model variant has it.  For a single real state its cost is
+fixed by numpy's per-call overhead (about 40 array operations of 40 elements each), which
+bounds an explicit integration to a few thousand steps per second.  The kernel here evaluates
+the same eqs. (14)-(17) for one real state in one compiled loop over the nodes, with the DQ
+matrices in compressed sparse rows (L entries a row for local stencils), and the classical
+Runge-Kutta loop of `steppers.runge_kutta4` advances it without returning to Python.
+
+It covers both readings with tether drag, subsatellite drag and damping over a tabulated
+atmosphere; other configurations (the massless tether, another `Atmosphere`) use numpy.  The
+tests hold the two paths equal to round-off.  Without numba installed, `AVAILABLE` is False and
+everything runs on numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .atmosphere import TabulatedAtmosphere
+
+if TYPE_CHECKING:
+    from .model import TetherModel
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - exercised where numba is absent
+    numba = None
+
+#: True when the compiled kernels can be used.
+AVAILABLE = numba is not None
+
+READING_CODES = {"paper": 0, "consistent": 1}
+
+
+def jit(function: Any) -> Any:
+    """numba.njit with an on-disk cache (compiled once per installation), or None without numba."""
+    if numba is None:
+        return None
+    return numba.njit(cache=True, nogil=True)(function)
+
+
+@dataclass(frozen=True)
+class CompiledRhs:
+    """A compiled right-hand side: `function(data, state) -> d state / dt` for one real state."""
+
+    function: Any
+    data: tuple
+
+    def __call__(self, t: float, state: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self.function(self.data, state)
+
+
+def _csr(matrix: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """(indptr, indices, values) of the non-zeros of a dense matrix."""
+    rows, cols = np.nonzero(matrix)
+    indptr = np.zeros(matrix.shape[0] + 1, dtype=np.int64)
+    np.add.at(indptr, rows + 1, 1)
+    return np.cumsum(indptr), cols.astype(np.int64), np.ascontiguousarray(matrix[rows, cols], dtype=np.float64)
+
+
+def compile_rhs(model: TetherModel) -> CompiledRhs | None:
+    """The compiled twin of model.rhs, or None where the kernel does not cover the model."""
+    if not AVAILABLE or model.options.massless_tether or type(model.atmosphere) is not TabulatedAtmosphere:
+        return None
+    pi, p, atmosphere = model.products, model.parameters, model.atmosphere
+    derivative = np.asarray(model.derivative_matrix)
+    # (C f)_k = sum of the interval integrals below node k: C is the running sum of a banded matrix.
+    intervals = np.diff(np.asarray(model.cumulative_matrix), axis=0)
+    scalars = np.array([
+        pi.Pi_S, pi.Pi_M, pi.Pi_omega, pi.Pi_l, model.tether_drag_coefficient, model.tip_drag_coefficient,
+        model.damping_coefficient,
+        p.altitude_m, p.length_m, p.sea_level_density_kg_m3,
+    ])  # fmt: skip
+    data = (
+        READING_CODES[model.options.reading],
+        scalars,
+        *_csr(derivative[:, 1:]),  # D on the moving nodes (node 1 is fixed)
+        *_csr(derivative[1:-1]),  # D at the interior nodes, on all N nodes
+        *_csr(derivative[:, 1:].T.copy()),  # D^T for the weak form
+        *_csr(intervals),
+        np.ascontiguousarray(model.s0[1:]),
+        np.ascontiguousarray(model.quadrature_weights),
+        np.ascontiguousarray(model.node_masses),
+        atmosphere.altitude_m,
+        atmosphere._log_rho,
+        atmosphere._slope,
+    )
+    return CompiledRhs(tether_rhs, data)
+
+
+def _density(h, scalars, table_altitude, table_log_rho, table_slope):
+    """rho~ at altitude h (m), eq. (16c), log-linear in the table (TabulatedAtmosphere.density)."""
+    j = min(max(np.searchsorted(table_altitude, h, side="right") - 1, 0), table_altitude.size - 2)
+    return np.exp(table_log_rho[j] + table_slope[j] * (h - table_altitude[j])) / scalars[9]
+
+
+def _tether_rhs_impl(data, state):
+    """d xi / dt of eqs. (14)-(17) for one real state: TetherModel._rhs_collocation (reading 0)
+    or TetherModel._rhs_weak (reading 1), term for term, in loops over the nodes."""
+    (reading, scalars, df_p, df_i, df_v, di_p, di_i, di_v, dt_p, dt_i, dt_v, ci_p, ci_i, ci_v,
+     s0_free, weights, masses, table_altitude, table_log_rho, table_slope) = data  # fmt: skip
+    pi_s, pi_m, pi_omega, pi_l = scalars[0], scalars[1], scalars[2], scalars[3]
+    tether_drag, tip_drag, damping = scalars[4], scalars[5], scalars[6]
+    altitude, length = scalars[7], scalars[8]
+    n = s0_free.size
+    count = n + 1
+    u0, v0 = 2 * n, 3 * n  # offsets of u and v in the state
+
+    # Tension field at all N nodes (TetherModel._tension_field): dr/ds0, 1 + eps, tau.
+    work = np.empty((7, count))  # one allocation for the node fields below
+    xs, ys, stretch, tension, rate, fx, fy = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    for r in range(count):
+        dx = 0.0
+        dy = 0.0
+        du = 0.0
+        dv = 0.0
+        for k in range(df_p[r], df_p[r + 1]):
+            j = df_i[k]
+            w = df_v[k]
+            dx += w * (state[j] - s0_free[j])
+            dy += w * state[n + j]
+            if damping != 0.0:
+                du += w * state[u0 + j]
+                dv += w * state[v0 + j]
+        xr = 1.0 + dx
+        sr = np.sqrt(xr * xr + dy * dy)
+        xs[r] = xr
+        ys[r] = dy
+        stretch[r] = sr
+        tension[r] = pi_s * ((dx * (2.0 + dx) + dy * dy) / (sr + 1.0))
+        if damping != 0.0:
+            rate[r] = (xr * du + dy * dv) / sr
+    if damping != 0.0:  # tau += Pi_d C sdot, C the running sum of the interval integrals
+        running = 0.0
+        for r in range(1, count):
+            for k in range(ci_p[r - 1], ci_p[r]):
+                running += ci_v[k] * rate[ci_i[k]]
+            tension[r] += damping * running
+
+    out = np.empty(4 * n)
+    out[: 2 * n] = state[u0:]  # d(x, y)/dt = (u, v)
+    if reading == 0:  # tau dr/ds at every node
+        for r in range(count):
+            fx[r] = tension[r] * xs[r] / stretch[r]
+            fy[r] = tension[r] * ys[r] / stretch[r]
+    else:  # W tau dr/ds for the weak form
+        for r in range(count):
+            fx[r] = weights[r] * tension[r] * xs[r] / stretch[r]
+            fy[r] = weights[r] * tension[r] * ys[r] / stretch[r]
+    need_density = tether_drag != 0.0 or tip_drag != 0.0
+    for i in range(n):
+        x, u, v = state[i], state[u0 + i], state[v0 + i]
+        ax = 2.0 * v + 3.0 * x
+        ay = -2.0 * u
+        wind = v - pi_omega * (pi_l - x)  # eq. (9)
+        rho_speed = 0.0  # rho~ V~
+        if need_density and (tether_drag != 0.0 or i == n - 1):
+            rho = _density(altitude - x * length, scalars, table_altitude, table_log_rho, table_slope)
+            rho_speed = rho * np.sqrt(wind * wind + u * u)
+        drag = -rho_speed * wind  # Y~ / (Pi_A dx/ds), eq. (16a)
+        if reading == 0:  # collocation: eqs. (14)-(15) at nodes 2..N-1, (17) at node N
+            if i < n - 1:
+                gx = 0.0
+                gy = 0.0
+                for k in range(di_p[i], di_p[i + 1]):
+                    gx += di_v[k] * fx[di_i[k]]
+                    gy += di_v[k] * fy[di_i[k]]
+                ax += gx / stretch[i + 1]
+                ay += gy / stretch[i + 1]
+                if tether_drag != 0.0:
+                    ay += tether_drag * (xs[i + 1] / stretch[i + 1]) * drag
+            else:
+                tip_x, tip_y = 0.0, 0.0
+                if tip_drag != 0.0:  # eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l))
+                    tip_x = -tip_drag * rho_speed * u
+                    tip_y = -tip_drag * rho_speed * wind
+                ax += pi_m * (tip_x - fx[n])
+                ay += pi_m * (tip_y - fy[n])
+        else:  # weak form: force -(D^T W tau dr/ds) on masses w_i (+ 1/Pi_M at the tip)
+            gx = 0.0
+            gy = 0.0
+            for k in range(dt_p[i], dt_p[i + 1]):
+                gx -= dt_v[k] * fx[dt_i[k]]
+                gy -= dt_v[k] * fy[dt_i[k]]
+            if tether_drag != 0.0:  # drag per unit current length x (1 + eps)
+                gy += weights[i + 1] * (tether_drag * xs[i + 1] * drag)
+            if i == n - 1 and tip_drag != 0.0:
+                gx -= tip_drag * rho_speed * u
+                gy -= tip_drag * rho_speed * wind
+            ax += gx / masses[i]
+            ay += gy / masses[i]
+        out[u0 + i] = ax
+        out[v0 + i] = ay
+    return out
+
+
+if AVAILABLE:
+    _density = jit(_density)
+#: The compiled right-hand side, tether_rhs(data, state) (None without numba).
+tether_rhs = jit(_tether_rhs_impl)
