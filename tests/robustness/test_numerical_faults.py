@@ -9,7 +9,6 @@ import signal
 import time
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
@@ -158,26 +157,77 @@ def test_a_change_without_equilibrium_is_refused_and_the_sim_runs_on(graph):
     wait_for(lambda: len(states) >= n + 3, TIMEOUT_S, "the sim still publishing")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="SimulationRunner.advance bounds the work of a tick only at rate_factor 0: with rk4 and a stiff "
-    "configuration (damping 1e5 kg/s: stable step 7.6e-7, 1.6e5 steps per 0.1 s tick at rate 1000) one tick "
-    "takes minutes and the node answers nothing meanwhile",
-)
-def test_a_stiff_configuration_leaves_the_sim_process_responsive(processes, graph):
+def test_a_stiff_configuration_leaves_the_sim_process_responsive(processes, graph, report):
+    """Damping 1e5 kg/s with rk4 (stable step 7.6e-7: 1.6e5 steps per 0.1 s tick at rate 1000) cannot keep
+    the pace: each tick stops on its budget, the node keeps publishing, says so in WARN diagnostics with
+    the requested and achieved rate factors, answers its services and parameters at once, and stops on SIGINT."""
     sim = processes("tether_sim", "sim", "-p", "nodes:=8", "-p", "rate_factor:=1000.0", "-p", "publish_rate_hz:=10.0")
     node = graph.node("stiff_client")
-    states: list[float] = []
-    node.create_subscription(TetherState, names.STATE_TOPIC, lambda m: states.append(time.monotonic()), STREAM_QOS)
+    states: list[tuple[float, float]] = []  # (wall, sim time)
+    statuses: list[tuple[float, DiagnosticStatus]] = []
+    node.create_subscription(
+        TetherState,
+        names.STATE_TOPIC,
+        lambda m: states.append((time.monotonic(), conversions.from_time(m.header.stamp))),
+        STREAM_QOS,
+    )
+    node.create_subscription(
+        DiagnosticArray, names.DIAGNOSTICS_TOPIC, lambda m: statuses.append((time.monotonic(), m.status[0])), STREAM_QOS
+    )
     setter = node.create_client(SetParameters, "/tether_sim/set_parameters")
     pause = node.create_client(SetBool, names.PAUSE_SERVICE)
-    wait_for(lambda: states, TIMEOUT_S, "the sim publishing")
-    request = SetParameters.Request(parameters=[Parameter("damping_kg_s", value=1e5).to_parameter_msg()])
-    try:
-        result = call(node, setter, request, timeout_s=TIMEOUT_S).results[0]
-        assert result.successful, result.reason  # a valid value: damping needs small steps, not a refusal
-        changed = time.monotonic()
-        wait_for(lambda: [t for t in states if t > changed + 1.0], 5.0, "states with the stiff configuration")
-        assert call(node, pause, SetBool.Request(data=True), timeout_s=5.0).success
-    finally:
-        sim.stop(signal.SIGKILL)  # a tick that does not return does not see SIGINT either
+    wait_for(lambda: states and setter.service_is_ready() and pause.service_is_ready(), TIMEOUT_S, "the sim")
+
+    def answered(client, request) -> tuple[object, float]:
+        """The answer and how long it took (the service is ready: discovery is not counted)."""
+        start = time.monotonic()
+        future = client.call_async(request)
+        wait_for(future.done, TIMEOUT_S, f"answer from {client.srv_name}")
+        return future.result(), time.monotonic() - start
+
+    def set_parameter(name: str, value: float) -> float:
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        answer, latency = answered(setter, request)
+        assert answer.results[0].successful, answer.results[0].reason
+        return latency
+
+    set_parameter("damping_kg_s", 1e5)  # a valid value: damping needs small steps, not a refusal
+    changed = time.monotonic()
+    wait_for(
+        lambda: [s for t, s in list(statuses) if t > changed + 1.5 and s.level == DiagnosticStatus.WARN],
+        TIMEOUT_S,
+        "WARN diagnostics from the stiff run",
+    )
+    warn = next(s for t, s in list(statuses) if t > changed + 1.5 and s.level == DiagnosticStatus.WARN)
+    assert "behind" in warn.message and "1000 requested" in warn.message, warn.message
+    values = {kv.key: kv.value for kv in warn.values}
+    achieved = float(values["achieved_rate_factor"])
+    assert float(values["rate_factor"]) == 1000.0 and 0 < achieved < 100, values
+    assert float(values["dropped_sim_time_s"]) > 0, values
+    # it keeps publishing at its rate, the simulated time moving on (slowly)
+    wait_for(lambda: len([w for w, _ in states if w > changed + 1.0]) >= 10, 5.0, "states of the stiff run")
+    stiff = [t for w, t in list(states) if w > changed + 1.0]
+    assert np.all(np.diff(stiff) > 0)  # every tick takes at least one step
+
+    latencies = {"set_parameters": set_parameter("rate_factor", 2000.0)}
+    answer, latencies["pause"] = answered(pause, SetBool.Request(data=True))
+    assert answer.success, answer.message
+    paused_at = time.monotonic()
+    time.sleep(0.5)
+    assert len({t for w, t in list(states) if w > paused_at + 0.2}) <= 1  # the same state, if any
+    answer, latencies["resume"] = answered(pause, SetBool.Request(data=False))
+    assert answer.success, answer.message
+    resumed = time.monotonic()
+    wait_for(lambda: len([w for w, _ in states if w > resumed]) >= 3, 5.0, "states after resuming")
+    assert all(latency < 2.0 for latency in latencies.values()), latencies
+
+    start = time.monotonic()
+    code = sim.stop(signal.SIGINT, timeout_s=10.0)
+    stopped = time.monotonic() - start
+    assert code == 0, f"exit status {code} after SIGINT while stiff:\n{sim.output}"
+    assert "cannot keep the pace" in sim.output, sim.output
+    report(
+        f"stiff rk4 (N=8, c=1e5 kg/s) at rate 1000: WARN {warn.message!r}, achieved rate factor {achieved:.3g}; "
+        + ", ".join(f"{k} answered in {v * 1e3:.0f} ms" for k, v in latencies.items())
+        + f"; SIGINT -> exit 0 in {stopped:.2f} s"
+    )

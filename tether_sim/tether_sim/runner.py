@@ -1,7 +1,9 @@
 """A simulation paced against wall time, with reset, pause and blow-up detection (no ROS).
 
-The ROS node drives `advance(wall_dt)` from a timer; everything it publishes comes from
-`snapshot()`, in SI units.
+The ROS node drives `advance(wall_dt, budget)` from a timer; everything it publishes comes from
+`snapshot()`, in SI units.  A tick never works much longer than its budget: a configuration too
+costly for the requested rate factor runs slower than asked (`lag_s`, `dropped_s`) instead of
+blocking the node.
 """
 
 from __future__ import annotations
@@ -34,7 +36,12 @@ class Snapshot:
 
 
 class SimulationRunner:
-    """Owns the model, its equilibrium and the stepper of one configuration."""
+    """Owns the model, its equilibrium and the stepper of one configuration.
+
+    `lag_s` is how far (simulated s) the run is behind its paced schedule, made up next tick if it can
+    (at most one tick's advance); `dropped_s` the simulated time given up since the reset because the
+    ticks' budget could not keep the rate factor.
+    """
 
     def __init__(self, config: RunConfig) -> None:
         self.config = config
@@ -59,29 +66,55 @@ class SimulationRunner:
         self._initial_jacobi = self.model.jacobi_integral(state)
         self.failure = ""
         self.paused = False
+        self.lag_s = 0.0
+        self.dropped_s = 0.0
 
     @property
     def sim_time_s(self) -> float:
+        """Simulated time of the current state, s."""
         return self.stepper.output_time / self.model.parameters.orbit_rate_rad_s
 
     def advance(self, wall_dt_s: float, budget_s: float) -> None:
-        """Advance by rate_factor * wall_dt_s of simulated time (rate 0: as far as budget_s of wall
-        time allows). A blow-up pauses the run and records the reason in `failure`."""
+        """One tick: rate_factor * wall_dt_s more simulated time, in about budget_s of wall time at most.
+
+        When the work does not fit the budget the tick stops where the budget ran out and the run lags
+        its paced schedule: a shortfall of up to one tick's advance is carried into the next tick (`lag_s`,
+        so a passing hiccup is made up), anything beyond is dropped (added to `dropped_s`) rather than
+        caught up later, so a configuration too costly for the requested rate runs slower than asked
+        and never piles up work.  At rate_factor 0 the tick goes as far as budget_s allows.  A tick with
+        anywhere to go takes at least one step, so a step longer than the budget still makes progress.
+        A blow-up pauses the run and records the reason in `failure`.
+        """
+        if not (math.isfinite(wall_dt_s) and wall_dt_s >= 0):
+            raise ValueError(f"wall_dt_s: must be finite and >= 0, got {wall_dt_s}")
+        if not (math.isfinite(budget_s) and budget_s >= 0):
+            raise ValueError(f"budget_s: must be finite and >= 0, got {budget_s}")
         if self.paused:
+            self.lag_s = 0.0
             return
         w = self.model.parameters.orbit_rate_rad_s
+        rate = self.config.rate_factor
+        paced_s = rate * wall_dt_s
+        target = (self.sim_time_s + paced_s + self.lag_s) * w if rate > 0 else math.inf
+        stepper = self.stepper
+        clock = time.monotonic
+        deadline = clock() + budget_s
         try:
-            if self.config.rate_factor > 0:
-                self._state = self.stepper.advance_to((self.sim_time_s + self.config.rate_factor * wall_dt_s) * w)
-            else:
-                deadline = time.monotonic() + budget_s
-                while time.monotonic() < deadline:
-                    self.stepper.step()
-                self._state = self.stepper.advance_to(self.stepper.t)
+            while stepper.t < target:
+                stepper.step(target)  # fixed-step methods stop on target, adaptive ones may pass it
+                if clock() >= deadline:
+                    break
+            short = stepper.t < target  # the budget ran out first
+            self._state = stepper.advance_to(stepper.t if short else target)
         except IntegrationError as error:
             self.failure = str(error)
             self.paused = True
+            self.lag_s = 0.0
             return
+        if rate > 0:
+            shortfall = target / w - self.sim_time_s if short else 0.0
+            self.lag_s = min(shortfall, paced_s)
+            self.dropped_s += shortfall - self.lag_s
         if not np.all(np.isfinite(self._state)):
             self.failure = f"non-finite state at t = {self.sim_time_s:.6g} s"
             self.paused = True

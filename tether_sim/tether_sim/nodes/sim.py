@@ -3,7 +3,9 @@
 Publishes the tether state, markers, the force on the Shuttle and /clock at publish_rate_hz,
 diagnostics at 1 Hz and its configuration latched; serves reset and pause.  Every parameter is a
 field of tether_msgs/msg/TetherConfig (plus the initial perturbation); a change is validated as a
-whole and applied at once, or rejected with the reason.
+whole and applied at once, or rejected with the reason.  A tick integrates for at most 80 % of the
+publication period, so the node stays responsive: a configuration too costly for the requested rate
+factor runs slower, with WARN diagnostics naming the requested and the achieved rate factors.
 """
 
 from __future__ import annotations
@@ -80,6 +82,8 @@ RANGES: dict[str, Any] = {
 #: Keys that only change the pacing: applied without restarting the run.
 PACING_KEYS = {"rate_factor", "publish_rate_hz", "scenario"}
 DIAGNOSTICS_PERIOD_S = 1.0
+#: Share of the publication period a tick may spend integrating; the rest is left to services and parameters.
+TICK_BUDGET = 0.8
 #: The longest the sim waits for its subscribers before it starts anyway.
 START_HOLD_LIMIT_S = 30.0
 
@@ -127,6 +131,8 @@ class SimNode(Node):
         self.states_published = 0
         self._last_tick = time.monotonic()
         self._rate_window: list[tuple[float, float]] = []  # (wall, sim) samples for the achieved rate
+        self._dropped_s = 0.0  # simulated time given up since the last diagnostics
+        self._behind = False
         self._timer = self.create_timer(1.0 / config.publish_rate_hz, self._tick)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._publish_config()
@@ -150,11 +156,13 @@ class SimNode(Node):
             self._publish_state()  # t = 0 for everyone who waited
             return
         period = 1.0 / self.runner.config.publish_rate_hz
-        was_failed = bool(self.runner.failure)
-        self.runner.advance(wall_dt, budget_s=0.8 * period)
-        if self.runner.failure:
+        runner = self.runner
+        was_failed, dropped = bool(runner.failure), runner.dropped_s
+        runner.advance(wall_dt, budget_s=TICK_BUDGET * period)
+        self._dropped_s += runner.dropped_s - dropped
+        if runner.failure:
             if not was_failed:
-                self.get_logger().error(f"simulation paused: {self.runner.failure}")
+                self.get_logger().error(f"simulation paused: {runner.failure}")
                 self._publish_diagnostics()
             return
         self._publish_state()
@@ -194,17 +202,34 @@ class SimNode(Node):
 
     def _publish_diagnostics(self) -> None:
         runner = self.runner
+        requested, achieved = runner.config.rate_factor, self.achieved_rate_factor()
+        behind = self._dropped_s > 0 and not runner.paused
+        self._dropped_s = 0.0
         status = DiagnosticStatus(name="tether_sim: simulation", hardware_id="tether_sim")
         if runner.failure:
             status.level, status.message = DiagnosticStatus.ERROR, runner.failure
         elif runner.paused:
             status.level, status.message = DiagnosticStatus.WARN, "paused"
+        elif behind:
+            status.level = DiagnosticStatus.WARN
+            measured = f"{achieved:.3g}" if math.isfinite(achieved) else "not yet measured"
+            status.message = (
+                f"behind: rate factor {requested:g} requested, {measured} achieved "
+                f"({runner.config.integrator} needs more steps per tick than {TICK_BUDGET:.0%} of its period allows)"
+            )
         else:
             status.level, status.message = DiagnosticStatus.OK, "running"
+        if behind and not self._behind:
+            self.get_logger().warning(f"cannot keep the pace, simulated time lags: {status.message}")
+        elif self._behind and not behind and not runner.paused:
+            self.get_logger().info(f"keeping rate factor {requested:g} again")
+        self._behind = behind
         values = {
             "sim_time_s": runner.sim_time_s,
-            "achieved_rate_factor": self.achieved_rate_factor(),
-            "rate_factor": runner.config.rate_factor,
+            "achieved_rate_factor": achieved,
+            "rate_factor": requested,
+            "lag_s": runner.lag_s,
+            "dropped_sim_time_s": runner.dropped_s,
             "steps": runner.stepper.nsteps,
             "rhs_evaluations": runner.stepper.nfev,
             "jacobi_drift": runner.jacobi_drift(),

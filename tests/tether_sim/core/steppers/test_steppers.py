@@ -52,6 +52,17 @@ def test_advance_to_lands_exactly_and_never_goes_back():
         step.advance_to(0.2)
 
 
+def test_step_stops_on_its_limit_for_fixed_step_methods():
+    step = RungeKutta4(pendulum, 0.0, np.array([1.0, 0.0]), 0.03)
+    step.step(0.05)
+    assert step.t == pytest.approx(0.03)
+    step.step(0.05)
+    assert step.t == 0.05 and step.output_time == 0.0  # stepping moves the solver, not the output
+    np.testing.assert_allclose(step.advance_to(0.05), exact_pendulum(0.05), atol=1e-8)
+    with pytest.raises(ValueError, match="t_limit"):
+        step.step(0.05)
+
+
 def test_scipy_stepper_interpolates_inside_its_last_step():
     step = ScipyStepper("dop853", pendulum, 0.0, np.array([1.0, 0.0]), rtol=1e-12, atol=1e-13)
     step.step()

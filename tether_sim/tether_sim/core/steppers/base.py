@@ -1,10 +1,11 @@
 """The stepper contract, after scipy.integrate's OdeSolver.
 
-A stepper integrates y' = fun(t, y) from (t0, y0).  `step()` takes one
-internal step and updates `t`, `y`, `status`; `advance_to(t)` returns the
-state at exactly time t (landing on it, or interpolating inside the last
-step) and never goes backwards.  A ROS timer drives either one.  Physics
-lives only in `fun`.
+A stepper integrates y' = fun(t, y) from (t0, y0).  `step(t_limit)` takes
+one internal step and updates `t`, `y`, `status` (fixed-step methods stop on
+t_limit, adaptive ones may pass it); `advance_to(t)` returns the state at
+exactly time t (landing on it, or interpolating inside the last step) and
+never goes backwards.  A ROS timer drives either one.  Physics lives only in
+`fun`.
 """
 
 from __future__ import annotations
@@ -52,12 +53,15 @@ class Stepper(ABC):
         self.nfev += 1
         return self._fun(t, y)
 
-    def step(self) -> None:
-        """Take one internal step; a non-finite result marks the stepper failed and raises."""
+    def step(self, t_limit: float = np.inf) -> None:
+        """Take one internal step, not beyond t_limit for methods that land exactly (adaptive ones may
+        step past it; advance_to then interpolates).  A non-finite result marks the stepper failed and raises."""
         if self.status != "running":
             raise IntegrationError(f"{self.name}: cannot step a {self.status} integration ({self.message})")
+        if not t_limit > self.t:
+            raise ValueError(f"step: t_limit = {t_limit} is not after t = {self.t}")
         with np.errstate(over="ignore", invalid="ignore"):  # a blow-up is reported by _check
-            self._step_impl(np.inf)
+            self._step_impl(t_limit)
         self._check()
 
     def advance_to(self, t: float) -> NDArray[np.float64]:

@@ -1,0 +1,86 @@
+"""The paced runner without ROS: a tick lands on its paced target, or stops on its wall budget and lags."""
+
+import math
+import time
+
+import pytest
+
+from tether_sim.config import RunConfig
+from tether_sim.runner import SimulationRunner
+
+#: Damping 1e5 kg/s makes rk4's stable step 7.6e-7 / omega: 1.6e5 steps per 0.1 s tick at rate 1000.
+STIFF = {"nodes": 8, "rate_factor": 1000.0, "damping_kg_s": 1e5}
+
+
+def runner(**values) -> SimulationRunner:
+    return SimulationRunner(RunConfig().with_values({"nodes": 8, "rate_factor": 200.0, **values}))
+
+
+def test_a_stiff_tick_returns_on_its_budget_and_the_run_lags(report):
+    run = runner(**STIFF)
+    budget, wall_dt, walls = 0.05, 0.1, []
+    for _ in range(5):
+        start = time.monotonic()
+        run.advance(wall_dt, budget_s=budget)
+        walls.append(time.monotonic() - start)
+    assert not run.failure
+    # a step takes well under a millisecond: the budget is met to within one step (plus scheduling)
+    assert budget <= min(walls) and max(walls) < budget + 0.15, walls
+    paced = 5 * STIFF["rate_factor"] * wall_dt
+    assert 0 < run.sim_time_s < 0.1 * paced  # it moves on, far behind the pace
+    assert run.lag_s == pytest.approx(STIFF["rate_factor"] * wall_dt)  # one tick's advance carried, no more
+    # every simulated second asked for is reached, carried to the next tick or given up
+    assert run.sim_time_s + run.lag_s + run.dropped_s == pytest.approx(paced, rel=1e-12)
+    report(
+        f"stiff rk4 (N=8, c=1e5 kg/s), rate 1000: ticks of {budget * 1e3:.0f} ms budget took "
+        f"{min(walls) * 1e3:.1f}-{max(walls) * 1e3:.1f} ms; achieved rate factor {run.sim_time_s / (5 * wall_dt):.2f}"
+    )
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rational_rk", "dop853"])
+def test_a_tick_that_fits_its_budget_lands_exactly_on_the_paced_time(integrator):
+    run = runner(integrator=integrator)
+    walls, ahead = [0.05, 0.013, 0.1, 0.0, 0.07, 0.031], []
+    for k, wall_dt in enumerate(walls):
+        run.advance(wall_dt, budget_s=30.0)
+        assert run.sim_time_s == pytest.approx(200.0 * math.fsum(walls[: k + 1]), rel=1e-13, abs=1e-12)
+        ahead.append(run.stepper.t > run.stepper.output_time)
+    assert run.lag_s == 0.0 and run.dropped_s == 0.0 and not run.failure
+    # the adaptive solver steps past its targets and interpolates back; the fixed-step ones land on them
+    assert any(ahead) == (integrator == "dop853")
+
+
+def test_a_short_tick_is_made_up_by_the_next_one():
+    run = runner()
+    run.advance(0.1, budget_s=0.0)  # one step only: a passing hiccup
+    assert 0 < run.sim_time_s < 20.0 and run.lag_s == pytest.approx(20.0 - run.sim_time_s)
+    run.advance(0.1, budget_s=30.0)
+    assert run.sim_time_s == pytest.approx(40.0, rel=1e-13)
+    assert run.lag_s == 0.0 and run.dropped_s == 0.0
+
+
+def test_a_paused_run_does_not_move_and_forgets_its_lag():
+    run = runner(**STIFF)
+    run.advance(0.1, budget_s=0.01)
+    assert run.lag_s > 0
+    run.paused = True
+    t = run.sim_time_s
+    run.advance(0.1, budget_s=1.0)
+    assert run.sim_time_s == t and run.lag_s == 0.0
+
+
+def test_rate_zero_runs_for_its_budget():
+    run = runner(rate_factor=0.0)
+    start = time.monotonic()
+    run.advance(0.1, budget_s=0.05)
+    assert 0.05 <= time.monotonic() - start < 0.2
+    assert run.sim_time_s > 0 and run.sim_time_s == run.stepper.t / run.model.parameters.orbit_rate_rad_s
+    assert run.lag_s == 0.0 and run.dropped_s == 0.0
+
+
+@pytest.mark.parametrize(("wall_dt", "budget", "name"), [(math.nan, 0.1, "wall_dt_s"), (0.1, -1.0, "budget_s")])
+def test_rejects_bad_tick_arguments(wall_dt, budget, name):
+    run = runner()
+    with pytest.raises(ValueError, match=name):
+        run.advance(wall_dt, budget_s=budget)
+    assert run.sim_time_s == 0.0
