@@ -165,9 +165,6 @@ class DormandPrince45(Stepper):
         self._check(steps)
         return steps
 
-    def step(self) -> None:
-        self.step_toward(np.inf, 1)
-
     def _run(self, t_limit: float, max_steps: int) -> int:
         args = (self.y, self._f, self.t, t_limit, self.step_size, self.rtol, self.atol, max_steps)
         if self.kernel is not None:
