@@ -58,7 +58,7 @@ bool massless_tether
 
 # --- Run ---
 # Time integrator, a name of tether_sim.core.steppers.INTEGRATORS:
-# "rational_rk" | "rk4" | "radau" | "bdf" | "rk45" | "dop853".
+# "rational_rk" | "rk4" | "dopri5" | "radau" | "bdf" | "rk45" | "dop853".
 string integrator
 # Simulation seconds advanced per wall-clock second (1 = real time), 1.
 float64 rate_factor

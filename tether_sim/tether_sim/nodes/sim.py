@@ -67,7 +67,7 @@ DESCRIPTIONS: dict[str, str] = {
     "subsatellite_aerodynamics": "drag on the subsatellite",
     "damping": "tether damping term",
     "massless_tether": "massless straight tether (Fig. 6 case 1)",
-    "integrator": "time stepper: rational_rk, rk4, radau, bdf, rk45, dop853",
+    "integrator": "time stepper: rational_rk, rk4, dopri5, radau, bdf, rk45, dop853",
     "rate_factor": "simulated seconds per wall second (0: as fast as possible)",
     "publish_rate_hz": "state, markers, wrench and clock publication rate [Hz]",
     "tip_velocity_m_s": "initial velocity kick of the subsatellite [x, y] [m/s]",
