@@ -50,7 +50,7 @@ COUPLED = {
     "discretization": {"reading", "stencil", "nodes", "distribution"},
     "stencil": {"nodes"},
 }
-#: Largest grid of the valid values: model set-up costs grow like N^4 (N = 200 takes minutes).
+#: Largest grid of the valid values: every example builds a model and solves its equilibrium, dearer with N.
 MAX_VALID_NODES = 24
 PROPERTY = settings(
     deadline=None, database=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]

@@ -46,6 +46,7 @@ def test_mapping_round_trip():
         ({"integrator": "leapfrog"}, "integrator", "one of"),
         ({"warp": 9}, "warp", "unknown key"),
         ({"reading": "consistent", "stencil": 3}, "discretization", "global stencil"),
+        ({"distribution": "uniform", "nodes": 30}, "discretization", "more than 25 nodes"),
     ],
 )
 def test_bad_values_are_refused_with_their_key(values, key, reason):

@@ -1,9 +1,19 @@
 """The discretized right-hand side: its Jacobian, its variants, its conservation law."""
 
+import time
+
 import numpy as np
 import pytest
 
-from tether_sim.core import Discretization, ModelOptions, Perturbation, TetherModel, TetherParameters, make_stepper
+from tether_sim.core import (
+    Discretization,
+    ModelOptions,
+    Perturbation,
+    TetherModel,
+    TetherParameters,
+    make_stepper,
+)
+from tether_sim.core.model import MAX_UNIFORM_STENCIL, grid_operators
 
 from .helpers import model, spectrum
 
@@ -114,3 +124,41 @@ def test_coloured_jacobian_equals_the_dense_one(report):
     report(f"N = 60, L = 3: {m._colouring[3]} colours for {m.state_size} columns")
     assert m._colouring[3] < m.state_size / 10
     np.testing.assert_array_equal(coloured, dense)
+
+
+def smooth_state(m):
+    """A stretched, bent, moving tether given by smooth functions of s0 (the same curve on every grid)."""
+    s = m.s0[1:]
+    return np.concatenate((1.02 * s + 0.01 * np.sin(np.pi * s), 0.05 * s**2, 0.01 * s, -0.02 * np.sin(s)))
+
+
+def test_the_largest_global_chebyshev_grid_builds_quickly_and_agrees_with_a_small_one(report):
+    """N = 400, L = N: operators built in well under a second (minutes before they were vectorized); the
+    tip accelerations at a smooth state match N = 40 to round-off amplified by |D| ~ N^2 (measured 4e-10)."""
+    start = time.perf_counter()
+    grid_operators.__wrapped__(400, 400, "chebyshev")
+    build = time.perf_counter() - start
+    report(f"N = 400 global chebyshev grid operators built in {build:.3f} s")
+    assert build < 5.0
+    tips = []
+    for n in (40, 400):
+        m = TetherModel(TetherParameters(damping_kg_s=2.0), Discretization(n))
+        rate = m.rhs(0.0, smooth_state(m))
+        assert np.all(np.isfinite(rate))
+        tips.append(rate[[3 * m.moving_nodes - 1, 4 * m.moving_nodes - 1]])
+    np.testing.assert_allclose(tips[1], tips[0], rtol=1e-8)
+
+
+def test_uniform_stencils_are_limited_to_their_conditioning(report):
+    for nodes, stencil in [(MAX_UNIFORM_STENCIL + 1, None), (60, MAX_UNIFORM_STENCIL + 1), (400, 400)]:
+        with pytest.raises(ValueError, match=f"ill-conditioned .* more than {MAX_UNIFORM_STENCIL} nodes"):
+            Discretization(nodes, stencil, "uniform")
+    assert Discretization(400, MAX_UNIFORM_STENCIL, "uniform").stencil_size == MAX_UNIFORM_STENCIL
+    assert Discretization(400, 100, "chebyshev").stencil_size == 100
+    # at the limit a smooth problem is still resolved: without drag, the first five frequencies of the
+    # widest uniform stencil match the Chebyshev grid's (measured 1e-8, round-off amplified ~2^L)
+    reference = spectrum(model(Discretization(40), drag=False))[0][:5]
+    widest = spectrum(model(Discretization(MAX_UNIFORM_STENCIL, None, "uniform"), drag=False))[0][:5]
+    deviation = np.max(np.abs(widest.imag / reference.imag - 1))
+    report(f"N = L = {MAX_UNIFORM_STENCIL} uniform, no drag: first five frequencies within {deviation:.1e}")
+    assert deviation < 1e-6

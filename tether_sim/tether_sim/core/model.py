@@ -58,6 +58,14 @@ class ModelOptions:
             raise ValueError(f"reading: unknown '{self.reading}' (paper or consistent)")
 
 
+#: Largest stencil on uniform nodes.  Equally spaced Lagrange weights grow like 2^L, and so does the
+#: round-off they amplify: at L = 25 the first frequencies without drag still match Chebyshev nodes to
+#: 1e-8, from L = 26 on, global or local, Newton no longer reaches the equilibrium with drag.  (With drag,
+#: wide uniform stencils converge poorly even below this: equispaced interpolation of the tabulated
+#: atmosphere, which is not analytic, diverges, Runge's phenomenon.)
+MAX_UNIFORM_STENCIL = 25
+
+
 @dataclass(frozen=True)
 class Discretization:
     """N nodes, stencils of L adjacent nodes (None: L = N, global), node distribution.
@@ -66,7 +74,7 @@ class Discretization:
     spurious modes that local stencils (L = 3, 5) produce in the collocated flux form: twins of
     the physical modes from odd-even decoupling, and on uniform nodes with L >= 5 a growing
     high-frequency mode from the one-sided end stencils.  L = 3, 5 remain available to
-    reproduce the paper's discretization.
+    reproduce the paper's discretization.  Uniform nodes take at most MAX_UNIFORM_STENCIL per stencil.
     """
 
     nodes: int = 20
@@ -81,6 +89,12 @@ class Discretization:
         ):
             raise ValueError(f"stencil: L must be an integer in [3, N={self.nodes}], got {self.stencil!r}")
         node_positions(3, self.distribution)  # validates the name
+        if self.distribution == "uniform" and self.stencil_size > MAX_UNIFORM_STENCIL:
+            raise ValueError(
+                f"discretization: uniform nodes are ill-conditioned (Runge) in stencils of more than "
+                f"{MAX_UNIFORM_STENCIL} nodes, global or local, got L = {self.stencil_size}; "
+                f"use chebyshev nodes or L <= {MAX_UNIFORM_STENCIL}"
+            )
 
     @property
     def stencil_size(self) -> int:

@@ -2,9 +2,14 @@
 
 The paper (section III, after Satofuka) expresses the space derivative at each
 of N nodes as a combination of the values at L adjacent nodes, with weights
-from the Lagrange polynomial through those nodes.  The weights are computed
-with Fornberg's algorithm (Math. Comp. 51, 1988), which is stable for any node
-set.  L = N gives the global (spectral) collocation matrix.
+from the Lagrange polynomial through those nodes.  L = N gives the global
+(spectral) collocation matrix.
+
+The operators are built, all rows at once, from the barycentric weights of each
+stencil (Berrut and Trefethen, SIAM Rev. 46, 2004), whose products are kept as
+mantissa and exponent so that no N or spacing overflows them.  Fornberg's
+recursion (Math. Comp. 51, 1988), fornberg_weights, gives the same weights one
+point at a time.
 """
 
 from __future__ import annotations
@@ -69,14 +74,36 @@ def stencil_start(node: int, count: int, stencil: int) -> int:
     return min(max(node - (stencil - 1) // 2, 0), count - stencil)
 
 
+def barycentric_weights(nodes: FloatArray) -> FloatArray:
+    """Barycentric weights w_j = 1 / prod_{k != j} (x_j - x_k), times a power of two that puts max |w_j| in (1, 2].
+
+    The products are accumulated as mantissas and exponents, so no node count or spacing overflows them.
+    """
+    return _stencil_weights(_checked_nodes(nodes)[None, :])[0][0]
+
+
 def derivative_matrix(nodes: FloatArray, stencil: int) -> FloatArray:
-    """First-derivative DQ matrix D (N x N): (D f)_i ~ f'(s0_i) from L adjacent nodes."""
+    """First-derivative DQ matrix D (N x N): (D f)_i ~ f'(s0_i) from L adjacent nodes.
+
+    Barycentric form over the stencil of row i: D_ij = (w_j / w_i) / (s0_i - s0_j), and
+    D_ii = -sum_{j != i} D_ij, which makes D exact on constants.
+    """
+    nodes = _checked_nodes(nodes)
     count = nodes.size
     _check_stencil(stencil, count)
+    rows = np.arange(count)
+    starts = np.clip(rows - (stencil - 1) // 2, 0, count - stencil)
+    columns = starts[:, None] + np.arange(stencil)
+    distinct, which = np.unique(starts, return_inverse=True)  # rows sharing a stencil share its weights
+    weights = _stencil_weights(nodes[distinct[:, None] + np.arange(stencil)])[0][which]
+    own = rows - starts  # position of node i in its stencil
+    spacing = nodes[:, None] - nodes[columns]
+    spacing[rows, own] = 1.0
+    block = weights / (weights[rows, own, None] * spacing)
+    block[rows, own] = 0.0
+    block[rows, own] = -block.sum(axis=1)
     d = np.zeros((count, count))
-    for i in range(count):
-        j0 = stencil_start(i, count, stencil)
-        d[i, j0 : j0 + stencil] = fornberg_weights(nodes[i], nodes[j0 : j0 + stencil], 1)[1]
+    d[rows[:, None], columns] = block
     return d
 
 
@@ -85,19 +112,33 @@ def cumulative_integration_matrix(nodes: FloatArray, stencil: int) -> FloatArray
 
     Each interval [s0_j, s0_j+1] integrates the Lagrange polynomial through the
     L nodes nearest that interval (Gauss-Legendre, exact for its degree), so the
-    integral is consistent with the derivative stencils.
+    integral is consistent with the derivative stencils.  The basis is evaluated in
+    the product form l_k(z) = prod_m (z - x_m) w_k / (z - x_k), accurate to a few
+    units in the last place however ill-conditioned the stencil.
     """
+    nodes = _checked_nodes(nodes)
     count = nodes.size
     _check_stencil(stencil, count)
     gauss_x, gauss_w = np.polynomial.legendre.leggauss((stencil + 2) // 2 + 1)
+    starts = np.clip(np.arange(count - 1) - (stencil - 2) // 2, 0, count - stencil)
+    columns = starts[:, None] + np.arange(stencil)
+    distinct, which = np.unique(starts, return_inverse=True)  # intervals sharing a stencil share its weights
+    weights, shift = _stencil_weights(nodes[distinct[:, None] + np.arange(stencil)])
+    scale = _capacity_exponent(nodes[distinct + stencil - 1] - nodes[distinct])[which, None]
+    local = np.ldexp(nodes[columns], scale)  # each stencil scaled by a power of two: exact
     intervals = np.zeros((count - 1, count))
-    for j in range(count - 1):
-        a, b = nodes[j], nodes[j + 1]
-        j0 = min(max(j - (stencil - 2) // 2, 0), count - stencil)
-        local = nodes[j0 : j0 + stencil]
-        for xg, wg in zip(gauss_x, gauss_w, strict=True):
-            z = 0.5 * (a + b) + 0.5 * (b - a) * xg
-            intervals[j, j0 : j0 + stencil] += 0.5 * (b - a) * wg * fornberg_weights(z, local, 0)[0]
+    batch = max(1, _BATCH_ELEMENTS // (gauss_x.size * stencil))
+    buffer = np.empty((min(batch, count - 1), gauss_x.size, stencil))
+    for first in range(0, count - 1, batch):
+        j = np.arange(first, min(first + batch, count - 1))
+        half = 0.5 * (nodes[j + 1] - nodes[j])
+        points = np.ldexp(0.5 * (nodes[j + 1] + nodes[j])[:, None] + half[:, None] * gauss_x, scale[j])
+        offsets = np.subtract(points[:, :, None], local[j, None, :], out=buffer[: j.size])  # z_g - x_k, scaled
+        mantissa, exponent = _scaled_products(offsets)
+        node_polynomial = np.ldexp(mantissa, exponent - shift[which[j], None])  # prod_m (z_g - x_m) / 2^shift
+        np.reciprocal(offsets, out=offsets)
+        rule = (half[:, None] * gauss_w * node_polynomial)[:, None, :]
+        intervals[j[:, None], columns[j]] = weights[which[j]] * (rule @ offsets)[:, 0, :]
     c = np.zeros((count, count))
     c[1:] = np.cumsum(intervals, axis=0)
     return c
@@ -108,6 +149,77 @@ def quadrature_weights(nodes: FloatArray, stencil: int) -> FloatArray:
     return cumulative_integration_matrix(nodes, stencil)[-1].copy()
 
 
+#: Elements per batch of the vectorized builds: bounds their temporaries to tens of MB.
+_BATCH_ELEMENTS = 1 << 21
+#: Factors multiplied in plain floating point before their product is renormalized.
+_FACTOR_RUN = 32
+#: A run of at most 32 factors no larger than 8 (stencils scaled to a span below 8) whose product
+#: exceeds 2^-1022 8^31 = 2^-929 never had a partial product below 2^-1022, the smallest normal number.
+_RUN_FLOOR = 2.0**-900
+
+
+def _checked_nodes(nodes: FloatArray) -> FloatArray:
+    nodes = np.asarray(nodes, dtype=float)
+    if nodes.ndim != 1 or nodes.size == 0 or not np.all(np.isfinite(nodes)) or np.any(np.diff(nodes) <= 0.0):
+        raise ValueError("nodes: need a non-empty 1-D array of finite, strictly increasing positions")
+    return nodes
+
+
 def _check_stencil(stencil: int, count: int) -> None:
     if not 2 <= stencil <= count:
         raise ValueError(f"stencil: L must lie in [2, N={count}], got {stencil}")
+
+
+def _capacity_exponent(span: FloatArray) -> NDArray[np.int32]:
+    """s with span 2^s in [4, 8): scaled so, the differences within a stencil have a geometric mean near 1."""
+    return 3 - np.frexp(span)[1]
+
+
+def _renormalized_products(factors: FloatArray) -> tuple[FloatArray, NDArray[np.int32]]:
+    """Products over the last axis as mantissa m in [1/2, 1) and exponent e, product = m 2^e; any magnitudes."""
+    mantissa = np.ones(factors.shape[:-1])
+    exponent = np.zeros(factors.shape[:-1], dtype=np.int32)
+    for first in range(0, factors.shape[-1], 512):  # mantissas in [1/2, 1): 512 of them stay above 2^-512
+        part_m, part_e = np.frexp(factors[..., first : first + 512])
+        mantissa, carry = np.frexp(mantissa * np.prod(part_m, axis=-1))
+        exponent += part_e.sum(axis=-1, dtype=np.int32) + carry
+    return mantissa, exponent
+
+
+def _scaled_products(factors: FloatArray) -> tuple[FloatArray, NDArray[np.int32]]:
+    """Products over the last axis of factors no larger than 8 in magnitude, as (m, e) with product = m 2^e.
+
+    Runs of factors are multiplied directly and the runs' products renormalized; should a run come
+    near underflow, every factor is renormalized instead.
+    """
+    size = factors.shape[-1]
+    whole = size - size % _FACTOR_RUN
+    runs = [np.prod(factors[..., :whole].reshape(*factors.shape[:-1], -1, _FACTOR_RUN), axis=-1)]
+    if whole < size:
+        runs.append(np.prod(factors[..., whole:], axis=-1, keepdims=True))
+    runs = np.concatenate(runs, axis=-1)
+    if runs.size and np.min(np.abs(runs)) < _RUN_FLOOR:
+        return _renormalized_products(factors)
+    return _renormalized_products(runs)
+
+
+def _stencil_weights(stencils: FloatArray) -> tuple[FloatArray, NDArray[np.int32]]:
+    """Barycentric weights of each row of a (K, L) array of stencils, each scaled as in barycentric_weights.
+
+    Returns them with the exponent of the scaling: row k of the weights is 2^shift_k times the true ones
+    of that stencil scaled to a span in [4, 8) (see _capacity_exponent).
+    """
+    count, size = stencils.shape
+    scaled = np.ldexp(stencils, _capacity_exponent(stencils[:, -1] - stencils[:, 0])[:, None])
+    weights = np.empty_like(stencils)
+    shift = np.empty(count, dtype=np.int32)
+    diagonal = np.arange(size)
+    batch = max(1, _BATCH_ELEMENTS // (size * size))
+    for first in range(0, count, batch):
+        x = scaled[first : first + batch]
+        factors = x[:, :, None] - x[:, None, :]
+        factors[:, diagonal, diagonal] = 1.0
+        mantissa, exponent = _scaled_products(factors)
+        shift[first : first + batch] = exponent.min(axis=1)
+        weights[first : first + batch] = np.ldexp(1.0 / mantissa, shift[first : first + batch, None] - exponent)
+    return weights, shift
