@@ -6,8 +6,9 @@ Every ROS 2 test runs on a private domain, discovering on loopback only, so runs
 from __future__ import annotations
 
 import os
+import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import pytest
 
@@ -17,6 +18,33 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 _REPORTED: list[str] = []
+
+
+@pytest.fixture
+def graph():
+    """An in-process ROS 2 graph (tests.ros.harness.Graph), closed after the test."""
+    from .ros.harness import Graph
+
+    g = Graph()
+    yield g
+    g.close()
+
+
+@pytest.fixture
+def processes() -> Iterator[Callable[..., object]]:
+    """start(package, name, *ros_args) -> tests.ros.harness.Process; whatever still runs at the end gets
+    SIGINT, then SIGKILL."""
+    from .ros.harness import Process
+
+    started: list[Process] = []
+
+    def start(package: str, name: str, *ros_args: str) -> Process:
+        started.append(Process(package, name, *ros_args))
+        return started[-1]
+
+    yield start
+    for process in reversed(started):
+        process.stop(signal.SIGINT, timeout_s=10.0)
 
 
 @pytest.fixture

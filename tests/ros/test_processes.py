@@ -1,40 +1,11 @@
 """The executables started the way `ros2 run` finds them, talking over DDS on loopback."""
 
-import subprocess
-import sys
-from pathlib import Path
-
-import pytest
-from ament_index_python.packages import get_package_prefix
-
 from tether_msgs.msg import Spectrum, TetherState
 from tether_msgs.srv import QueryStability
 from tether_msgs_py import names
 from tether_msgs_py.qos import STREAM_QOS
 
 from .harness import Graph, call, wait_for
-
-
-def executable(package: str, name: str) -> Path:
-    path = Path(get_package_prefix(package)) / "lib" / package / name
-    assert path.is_file(), path
-    return path
-
-
-@pytest.fixture
-def processes():
-    started = []
-
-    def start(package, name, *ros_args):
-        command = [sys.executable, str(executable(package, name)), "--ros-args", *ros_args]
-        started.append(subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
-        return started[-1]
-
-    yield start
-    for process in started:
-        if process.poll() is None:
-            process.terminate()
-        process.wait(timeout=15)
 
 
 def test_sim_and_analysis_processes_serve_a_client(processes):
@@ -54,13 +25,12 @@ def test_sim_and_analysis_processes_serve_a_client(processes):
         wait_for(lambda: spectra, timeout_s=30, what="spectra from the analysis process")
     finally:
         graph.close()
-    assert sim.poll() is None and analysis.poll() is None  # both still running
+    assert sim.alive() and analysis.alive()  # both still running
 
 
 def test_sim_refuses_a_bad_parameter_file_at_start_up(processes, tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("tether_sim:\n  ros__parameters:\n    subsatellite_mass_kg: -3.0\n", encoding="utf-8")
     sim = processes("tether_sim", "sim", "--params-file", str(bad))
-    output, _ = sim.communicate(timeout=30)
-    assert sim.returncode == 2
-    assert "subsatellite_mass_kg: must be > 0" in output
+    assert sim.wait_exit(timeout_s=30) == 2
+    assert "subsatellite_mass_kg: must be > 0" in sim.output

@@ -14,14 +14,7 @@ from tether_msgs_py import conversions, names
 from tether_msgs_py.qos import CLOCK_QOS, LATCHED_QOS, STREAM_QOS
 from tether_sim.nodes.sim import SimNode
 
-from ...ros.harness import Graph, call, wait_for
-
-
-@pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
+from ...ros.harness import call, wait_for
 
 
 def start_sim(graph, **overrides):

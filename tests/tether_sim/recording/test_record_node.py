@@ -3,14 +3,9 @@ DDS on loopback from this process, then stopped by SIGINT, SIGTERM or SIGKILL.""
 
 from __future__ import annotations
 
-import os
 import re
 import signal
-import subprocess
-import sys
-import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -31,9 +26,8 @@ from tether_msgs_py.topics import TOPICS
 from tether_sim.nodes.record import RecordError, RecordNode
 from tether_sim.recording.bag import MESSAGE_RECORD_OVERHEAD, default_bag_name
 
-from ...ros.harness import Graph, wait_for
+from ...ros.harness import PROCESS_TIMEOUT_S, Process, wait_for
 
-RECORD = Path(sys.prefix) / "lib" / "tether_sim" / "record"
 STATE = "/" + names.STATE_TOPIC
 CONFIG = "/" + names.CONFIG_TOPIC
 SCENE = "/tether/scene"
@@ -41,77 +35,17 @@ N_STATES = 150
 NODES = 20
 CHUNK = 8192
 BATCH = 25  # below the depth of STREAM_QOS, so a burst never overruns a history
-TIMEOUT_S = 10.0
 MAGIC = b"\x89MCAP0\r\n"
 
 
-class Recorder:
-    """The record executable as a child process; its log lines are collected by a thread."""
-
-    def __init__(self, *params: str) -> None:
-        assert RECORD.is_file() and os.access(RECORD, os.X_OK), RECORD
-        args = [a for p in params for a in ("-p", p)]
-        env = {**os.environ, "PYTHONUNBUFFERED": "1", "RCUTILS_LOGGING_BUFFERED_STREAM": "0"}
-        self.process = subprocess.Popen(
-            [sys.executable, str(RECORD), "--ros-args", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env=env,
-        )
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self.lines.append(line.rstrip("\n"))
-
-    @property
-    def output(self) -> str:
-        return "\n".join(self.lines)
-
-    def wait_line(self, predicate: Callable[[str], bool], what: str, timeout_s: float = TIMEOUT_S) -> str:
-        found: list[str] = []
-
-        def seen() -> bool:
-            found[:] = [line for line in list(self.lines) if predicate(line)]
-            return bool(found) or self.process.poll() is not None
-
-        wait_for(seen, timeout_s, what)
-        assert found, f"recorder exited ({self.process.returncode}) before {what}:\n{self.output}"
-        return found[-1]
-
-    def wait_exit(self, timeout_s: float = TIMEOUT_S) -> int:
-        code = self.process.wait(timeout=timeout_s)
-        self._reader.join(timeout=timeout_s)
-        return code
-
-    def kill(self) -> None:
-        if self.process.poll() is None:
-            self.process.kill()
-        self.wait_exit()
-
-
 @pytest.fixture
-def graph():
-    g = Graph()
-    yield g
-    g.close()
+def recorders(processes):
+    """start(*params) -> the record executable as a child process with those `-p` parameters."""
 
+    def start(*params: str) -> Process:
+        return processes("tether_sim", "record", *[a for p in params for a in ("-p", p)])
 
-@pytest.fixture
-def recorders():
-    started: list[Recorder] = []
-
-    def start(*params: str) -> Recorder:
-        started.append(Recorder(*params))
-        return started[-1]
-
-    yield start
-    for recorder in started:
-        recorder.kill()
+    return start
 
 
 def make_state(k: int) -> TetherState:
@@ -142,7 +76,7 @@ def record_and_stop(graph, recorders, tmp_path, how: signal.Signals, report) -> 
     started = time.monotonic()
     recorder = recorders(f"out_dir:={tmp_path}", "bag_name:=run", f"chunk_size:={CHUNK}", "status_period_s:=0.05")
     recorder.wait_line(lambda line: "recording" in line and str(tmp_path / "run") in line, "the start line")
-    wait_for(lambda: state_pub.get_subscription_count() > 0, TIMEOUT_S, "the recorder's state subscription")
+    wait_for(lambda: state_pub.get_subscription_count() > 0, PROCESS_TIMEOUT_S, "the recorder's state subscription")
     matched = time.monotonic() - started
     for first in range(0, N_STATES, BATCH):
         last = min(first + BATCH, N_STATES)
