@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+import scipy.sparse
 
-from tether_analysis.core import analyse, stability_summary
+from tether_analysis.core import analyse, stability, stability_summary
 from tether_analysis.core.table2 import table2_matrix
 from tether_sim.core import Discretization, ModelOptions, TetherModel, TetherParameters, solve_equilibrium
 
@@ -79,3 +80,64 @@ def test_json_summary_contract():
     imags = [m["imag"] for m in summary["modes"]]
     assert imags == sorted(imags) and all(i >= 0 for i in imags)
     assert {m["kind"] for m in summary["modes"]} <= {"pendular", "longitudinal", "transverse"}
+
+
+@pytest.mark.parametrize(
+    ("case", "grid", "options", "count"),
+    [
+        ("global, dense Jacobian", Discretization(40), {}, 10),
+        ("L = 3 uniform, N = 115 (sparse pencils)", Discretization(115, 3, "uniform"), {}, 10),
+        ("L = 5 Chebyshev", Discretization(40, 5, "chebyshev"), {}, 20),
+        ("consistent reading", Discretization(16), {"reading": "consistent"}, 8),
+        ("massless tether", Discretization(20), {"massless_tether": True, "tether_aerodynamics": False}, 2),
+    ],
+)
+def test_requested_modes_are_those_of_the_full_eigendecomposition(case, grid, options, count):
+    """Eigenvalues only plus inverse iteration for the requested modes gives what the full
+    eigendecomposition (modes=None) gives: eigenvalues, normalized eigenvectors, kinds, resolution."""
+    m = model(80.0, 250.0, damping=2.0, grid=grid, **options)
+    few = analyse(m, modes=count)
+    full = analyse(m).modes[:count]
+    assert len(few.modes) == count
+    np.testing.assert_allclose([x.eigenvalue for x in few.modes], [x.eigenvalue for x in full], rtol=1e-10)
+    for a, b in zip(few.modes, full, strict=True):
+        np.testing.assert_allclose(a.vector, b.vector, rtol=0, atol=1e-9, err_msg=case)
+    assert [x.kind for x in few.modes] == [x.kind for x in full]
+    assert [x.resolved for x in few.modes] == [x.resolved for x in full]
+
+
+def test_inverse_iteration_vectors_satisfy_the_eigenproblem(monkeypatch):
+    """The fast path never forms every eigenvector, and its vectors solve J v = lambda v to round-off."""
+    m = model(grid=Discretization(115, 3, "uniform"))
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the full eigendecomposition was computed")
+
+    monkeypatch.setattr(stability.scipy.linalg, "eig", refuse)
+    result = analyse(m, modes=stability.INVERSE_ITERATION_MODES)
+    jac = m.jacobian(result.equilibrium.state)
+    scale = np.max(np.sum(np.abs(jac), axis=0))
+    for mode in result.modes:
+        residual = np.linalg.norm(jac @ mode.vector - mode.eigenvalue * mode.vector)
+        assert residual <= stability.EIGENVECTOR_RESIDUAL * scale
+
+
+def test_inverse_iteration_that_does_not_converge_takes_the_full_eigendecomposition(monkeypatch):
+    m = model(damping=2.0, grid=Discretization(24))
+    fast = analyse(m, modes=5)
+    monkeypatch.setattr(stability, "INVERSE_ITERATIONS", 0)
+    fallback = analyse(m, modes=5)
+    for a, b in zip(fast.modes, fallback.modes, strict=True):
+        assert a.eigenvalue == b.eigenvalue and a.kind == b.kind
+        np.testing.assert_allclose(a.vector, b.vector, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("sparse", [False, True])
+def test_exactly_singular_shift_still_gives_its_null_vector(sparse):
+    """A shift equal to an exactly representable eigenvalue: the zero pivot is raised, not divided by."""
+    matrix = np.diag([1.0, 0.0, 2.0 + 1j, -3.0]).astype(complex)
+    matrix[0, 1] = 0.5
+    shifted = scipy.sparse.csc_matrix(matrix) if sparse else matrix
+    vector = stability._inverse_iteration(shifted, np.ones(4, dtype=complex), bound=1e-12)
+    assert vector is not None
+    np.testing.assert_allclose(np.abs(vector), [0.5, 1.0, 0.0, 0.0] / np.hypot(1.0, 0.5), atol=1e-12)

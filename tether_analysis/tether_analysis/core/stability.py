@@ -9,12 +9,13 @@ in the core and in 1/s, rad/s in every user-facing field.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 import scipy.sparse.linalg
 from numpy.typing import NDArray
 
@@ -33,6 +34,16 @@ STABILITY_TOLERANCE = 1e-10
 #: the resolved modes (on all of them when none is resolved: a grid far too coarse for the case).
 RESOLUTION_RATIO = 0.75
 RESOLUTION_TOLERANCE = 1e-2
+#: For up to this many requested modes the dense pass computes eigenvalues only, and the modes'
+#: eigenvectors by inverse iteration (one complex LU of half the size each); for more, the full
+#: eigendecomposition costs less.  The LU is sparse for local stencils, hence the larger count.
+INVERSE_ITERATION_MODES = 10
+INVERSE_ITERATION_MODES_SPARSE = 64
+#: Inverse iteration stops when |A v - lambda v| <= EIGENVECTOR_RESIDUAL |A|_1 (v unit), the accuracy of
+#: LAPACK's own eigenvectors; it gives up after INVERSE_ITERATIONS solves (the full eigendecomposition
+#: then gives the vector).
+EIGENVECTOR_RESIDUAL = 1e-13
+INVERSE_ITERATIONS = 3
 
 Method = Literal["dense", "shift-invert"]
 
@@ -90,14 +101,21 @@ def analyse(
 ) -> StabilityResult:
     """Equilibrium, linearization and eigenanalysis of one model.
 
-    method "dense": the full spectrum (scipy.linalg.eig); the verdict covers every eigenvalue.
+    method "dense": the full spectrum (LAPACK); the verdict covers every eigenvalue.  Eigenvectors
+    are computed for the returned modes only (inverse iteration at their eigenvalues) when there
+    are few of them.
     method "shift-invert": the `modes` eigenvalues nearest each dimensionless frequency in
     `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only.
     """
     eq = solve_equilibrium(model) if equilibrium is None else equilibrium
     jac = model.jacobian(eq.state)
+    vectors: NDArray[np.complex128] | None = None
     if method == "dense":
-        values, vectors = scipy.linalg.eig(jac)
+        few = INVERSE_ITERATION_MODES_SPARSE if _sparse(jac) else INVERSE_ITERATION_MODES
+        if modes is not None and modes <= few:
+            values = scipy.linalg.eigvals(jac)
+        else:
+            values, vectors = scipy.linalg.eig(jac)
         resolved = _resolved(model, values)
     elif method == "shift-invert":
         values, vectors = _shift_invert(jac, modes or 5, shifts)
@@ -113,15 +131,17 @@ def analyse(
     order = upper[np.lexsort((values.real[upper], values.imag[upper]))]
     if modes is not None:
         order = order[:modes]
+    selected = vectors[:, order] if vectors is not None else _eigenvectors(jac, values[order])
+    unit = [_lapack_normalized(v) for v in selected.T]
     result_modes = tuple(
         Mode(
             eigenvalue=complex(values[i]),
-            vector=_lapack_normalized(vectors[:, i]),
-            kind=classify_mode(model, eq, vectors[:, i]),
+            vector=v,
+            kind=classify_mode(model, eq, v),
             orbit_rate_rad_s=w,
             resolved=bool(resolved[i]),
         )
-        for i in order
+        for i, v in zip(order, unit, strict=True)
     )
     return StabilityResult(result_modes, bool(stable), max_real * w, max_unresolved * w, eq, method)
 
@@ -142,13 +162,94 @@ def _resolved(model: TetherModel, values: NDArray[np.complex128]) -> NDArray[np.
     return matched & (np.abs(values.imag) < cutoff)
 
 
+def _eigenvectors(jac: NDArray[np.float64], values: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Right eigenvectors of `jac` (columns) at its computed eigenvalues `values`, by inverse iteration.
+
+    The state is (positions, velocities) with d positions/dt = velocities, so jac = [[0, I], [K, C]] and
+    an eigenvector is (p, lambda p) with (K + lambda C - lambda^2 I) p = 0: each vector costs one LU of
+    half the size (sparse for local stencils).  One that does not converge comes from the full
+    eigendecomposition instead.
+    """
+    n = jac.shape[0]
+    m = n // 2
+    first_order = n % 2 == 0 and not np.any(jac[:m, :m]) and np.array_equal(jac[:m, m:], np.eye(m))
+    sparse = _sparse(jac)
+    stiffness, damping = (jac[m:, :m], jac[m:, m:]) if first_order else (jac, None)
+    if sparse:
+        stiffness = scipy.sparse.csc_matrix(stiffness)
+        damping = None if damping is None else scipy.sparse.csc_matrix(damping)
+    size = stiffness.shape[0]
+    identity = scipy.sparse.identity(size, format="csc") if sparse else np.eye(size)
+    bound = EIGENVECTOR_RESIDUAL * float(np.max(np.sum(np.abs(jac), axis=0)))  # on |jac v - lambda v|, v unit
+    rng = np.random.default_rng(0)  # a fixed start per mode: the same vectors on every call
+    out = np.empty((n, values.size), dtype=complex)
+    missing = []
+    for j, lam in enumerate(values):
+        start = rng.standard_normal(size) + 1j * rng.standard_normal(size)
+        if damping is not None:  # |jac v - lambda v| = |(K + lambda C - lambda^2 I) p| for v = (p, lambda p)
+            pencil = stiffness + lam * damping - lam * lam * identity
+            p = _inverse_iteration(pencil, start, bound * np.hypot(1.0, abs(lam)))
+            vector = None if p is None else np.concatenate((p, lam * p))
+        else:
+            vector = _inverse_iteration(stiffness - lam * identity, start, bound)
+        if vector is None:
+            missing.append(j)
+        else:
+            out[:, j] = vector
+    if missing:
+        all_values, all_vectors = scipy.linalg.eig(jac)
+        for j in missing:
+            out[:, j] = all_vectors[:, np.argmin(np.abs(all_values - values[j]))]
+    return out
+
+
+def _inverse_iteration(
+    shifted: NDArray[np.complex128] | scipy.sparse.spmatrix, start: NDArray[np.complex128], bound: float
+) -> NDArray[np.complex128] | None:
+    """A unit v with |shifted v| <= bound, or None if INVERSE_ITERATIONS solves do not find one."""
+    solve = _singular_solver(shifted)
+    vector = start / np.linalg.norm(start)
+    for _ in range(INVERSE_ITERATIONS):
+        solved = solve(vector)
+        growth = float(np.linalg.norm(solved))
+        if not 0.0 < growth < np.inf:
+            return None
+        vector = solved / growth
+        if 1.0 / growth <= bound:  # |shifted vector| = |previous vector| / growth
+            return vector
+    return None
+
+
+def _singular_solver(
+    shifted: NDArray[np.complex128] | scipy.sparse.spmatrix,
+) -> Callable[[NDArray[np.complex128]], NDArray[np.complex128]]:
+    """b -> shifted^-1 b for a matrix singular to working precision.
+
+    Dense LU pivots below eps |shifted|_1 are raised to it, as LAPACK's inverse iteration (xLAEIN)
+    does, so that an exactly singular factor still solves; a sparse factor that is exactly singular
+    is redone dense.
+    """
+    if scipy.sparse.issparse(shifted):
+        try:
+            return scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(shifted)).solve
+        except RuntimeError:  # "Factor is exactly singular"
+            shifted = shifted.toarray()
+    lu, piv, info = scipy.linalg.lapack.zgetrf(shifted)
+    if info < 0:
+        raise ValueError(f"zgetrf: illegal value in argument {-info}")
+    floor = np.finfo(float).eps * float(np.max(np.sum(np.abs(shifted), axis=0)))
+    diagonal = np.diag_indices(lu.shape[0])
+    lu[diagonal] = np.where(np.abs(lu[diagonal]) < floor, floor, lu[diagonal])
+    return lambda b: scipy.linalg.lapack.zgetrs(lu, piv, b)[0]
+
+
 def _shift_invert(
     jac: NDArray[np.float64], count: int, shifts: Sequence[float]
 ) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
     n = jac.shape[0]
     k = min(2 * count, n - 2)  # each oscillatory mode is a conjugate pair
     found_values, found_vectors = [], []
-    operator = scipy.sparse.csc_matrix(jac) if np.count_nonzero(jac) < SPARSE_FRACTION * jac.size else jac
+    operator = scipy.sparse.csc_matrix(jac) if _sparse(jac) else jac
     for shift in shifts:
         values, vectors = scipy.sparse.linalg.eigs(operator, k=k, sigma=1j * shift)
         found_values.append(values)
@@ -157,6 +258,10 @@ def _shift_invert(
     vectors = np.concatenate(found_vectors, axis=1)
     keep = _unique(values)
     return values[keep], vectors[:, keep]
+
+
+def _sparse(jac: NDArray[np.float64]) -> bool:
+    return bool(np.count_nonzero(jac) < SPARSE_FRACTION * jac.size)
 
 
 def _unique(values: NDArray[np.complex128]) -> list[int]:
