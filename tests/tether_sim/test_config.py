@@ -90,3 +90,28 @@ def test_yaml_bomb_is_refused_quickly(tmp_path):
 def test_missing_file():
     with pytest.raises(ConfigError, match="cannot read"):
         load_scenario("/nonexistent/scenario.yaml")
+
+
+#: The keys that change how a run is integrated, paced or started, not the model or its spectrum.
+RUN_ONLY_KEYS = {"scenario", "integrator", "rate_factor", "publish_rate_hz", "tip_velocity_m_s", "tip_displacement_m"}
+OTHER_VALUES = {"nodes": 21, "stencil": 5, "distribution": "uniform", "reading": "consistent", "integrator": "radau"}
+
+
+@pytest.mark.parametrize("key", CONFIG_KEYS)
+def test_model_key_changes_with_the_model_only(key):
+    base = RunConfig()
+    value = base.to_mapping()[key]
+    if key in OTHER_VALUES:
+        other = OTHER_VALUES[key]
+    elif isinstance(value, bool):
+        other = not value
+    elif isinstance(value, str):
+        other = value + "_other"
+    elif isinstance(value, list):
+        other = [v + 0.5 for v in value]
+    else:
+        other = 1.1 * value if value else 1.0
+    changed = base.with_values({key: other})
+    assert changed != base
+    assert (changed.model_key == base.model_key) == (key in RUN_ONLY_KEYS)
+    assert hash(RunConfig().with_values(base.to_mapping()).model_key) == hash(base.model_key)

@@ -59,6 +59,12 @@ class RunConfig:
     def perturbation(self) -> Perturbation:
         return Perturbation(tip_velocity_m_s=self.tip_velocity_m_s, tip_displacement_m=self.tip_displacement_m)
 
+    @property
+    def model_key(self) -> tuple[TetherParameters, Discretization, ModelOptions]:
+        """What the model, its equilibrium and its spectrum depend on, hashable: the parameters, the
+        discretization and the options (not the integrator, pacing, perturbation or scenario name)."""
+        return (self.parameters, self.discretization, self.options)
+
     def to_mapping(self) -> dict[str, Any]:
         """Flat mapping with the TetherConfig field names (stencil 0 = global)."""
         d = self.discretization

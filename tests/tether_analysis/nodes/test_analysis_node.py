@@ -75,6 +75,31 @@ def test_stability_query_live_config_matches_offline_and_is_cached(graph, suite)
     wait_for(lambda: reports, what="latched report")
 
 
+def test_queries_that_differ_in_pacing_only_are_answered_from_the_cache(suite):
+    """The report is cached per model and mode count: the sim's pacing and integrator do not enter the key."""
+    sim, analysis, node, client = suite
+    first = call(node, client, QueryStability.Request(use_live_config=True, modes=4))
+    assert first.success, first.message
+    hits, misses = analysis.cache_hits, analysis.cache_misses
+    pacing = [Parameter("rate_factor", value=500.0), Parameter("publish_rate_hz", value=5.0),
+              Parameter("integrator", value="dop853")]  # fmt: skip
+    assert all(r.successful for r in sim.set_parameters(pacing))
+    wait_for(lambda: analysis.live_config.integrator == "dop853", what="the new live configuration")
+    assert analysis.live_config.rate_factor == 500.0 and analysis.live_config.publish_rate_hz == 5.0
+    second = call(node, client, QueryStability.Request(use_live_config=True, modes=4))
+    assert second.success and "cached" in second.message, second.message
+    assert (analysis.cache_hits, analysis.cache_misses) == (hits + 1, misses)
+    assert list(second.report.real_1_s) == list(first.report.real_1_s)
+    assert second.report.config.rate_factor == 500.0 and second.report.config.integrator == "dop853"
+    physics = QueryStability.Request(
+        use_live_config=True, override_names=["subsatellite_mass_kg"], override_values=[900.0], modes=4
+    )
+    for request in (physics, QueryStability.Request(use_live_config=True, modes=5)):
+        answer = call(node, client, request)
+        assert answer.success and "computed" in answer.message, answer.message
+    assert (analysis.cache_hits, analysis.cache_misses) == (hits + 1, misses + 2)
+
+
 def test_overrides_and_variants(suite):
     _, _, node, client = suite
     request = QueryStability.Request(

@@ -2,9 +2,9 @@
 
 Subscribes to the state and the latched configuration, keeps streaming spectra of y_l, x_l and the
 Shuttle tension and publishes them at spectrum_rate_hz, and answers QueryStability by running the
-eigenanalysis for the live configuration or the requested overrides (cached per configuration)
-in its own callback group, so a long query never stalls the spectra.  A bad query answers
-success = false with the reason.
+eigenanalysis for the live configuration or the requested overrides (cached per model and mode
+count: pacing, integrator and perturbation do not change the answer) in its own callback group, so
+a long query never stalls the spectra.  A bad query answers success = false with the reason.
 """
 
 from __future__ import annotations
@@ -86,8 +86,10 @@ class AnalysisNode(Node):
         self._last_state_time = -np.inf
         self.states_received = 0
         self.states_rejected = 0
-        self._cache: OrderedDict[tuple, dict[str, Any]] = OrderedDict()
+        self._cache: OrderedDict[tuple, dict[str, Any]] = OrderedDict()  # (model_key, modes) -> summary
         self._cache_lock = threading.Lock()
+        self.cache_hits = 0  # valid queries answered from the cache
+        self.cache_misses = 0  # valid queries that had to be computed
 
         streams = MutuallyExclusiveCallbackGroup()
         queries = MutuallyExclusiveCallbackGroup()
@@ -142,9 +144,15 @@ class AnalysisNode(Node):
         start = time.perf_counter()
         try:
             config, modes = self.query_config(request)
-            key = (repr(sorted(config.to_mapping().items())), modes)
+            key = (config.model_key, modes)  # pacing, integrator and perturbation do not change the answer
             with self._cache_lock:
                 cached = self._cache.get(key)
+                if cached is None:
+                    self.cache_misses += 1
+                else:
+                    self.cache_hits += 1
+                    self._cache.move_to_end(key)
+            note = "computed" if cached is None else "cached"
             if cached is None:
                 model = TetherModel(config.parameters, config.discretization, config.options)
                 cached = stability_summary(analyse(model, modes=modes))
@@ -152,9 +160,6 @@ class AnalysisNode(Node):
                     self._cache[key] = cached
                     while len(self._cache) > CACHE_SIZE:
                         self._cache.popitem(last=False)
-                note = "computed"
-            else:
-                note = "cached"
         except EquilibriumError as error:  # the fields to look at: the requested changes
             changed = [*request.override_names, *(k for k in ("reading", "variant") if getattr(request, k))]
             fields = ", ".join(changed) or ("use_live_config" if request.use_live_config else "defaults")
