@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from tether_sim.config import CONFIG_KEYS, ConfigError, RunConfig, load_scenario
+from tether_sim.config import CONFIG_KEYS, MODEL_VARIANTS, ConfigError, RunConfig, load_scenario
+from tether_sim.core import ModelOptions
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
@@ -115,3 +116,17 @@ def test_model_key_changes_with_the_model_only(key):
     assert changed != base
     assert (changed.model_key == base.model_key) == (key in RUN_ONLY_KEYS)
     assert hash(RunConfig().with_values(base.to_mapping()).model_key) == hash(base.model_key)
+
+
+def test_model_variants_are_the_three_fig6_cases():
+    """Case 1 massless tether without tether drag, case 2 massive without tether drag, case 3 full."""
+    by_case = {variant.fig6_case: variant for variant in MODEL_VARIANTS.values()}
+    assert sorted(by_case) == [1, 2, 3] and all(v.label.startswith(f"case {n}:") for n, v in by_case.items())
+    assert MODEL_VARIANTS["full"].options() == ModelOptions()
+    assert by_case[1].options() == ModelOptions(massless_tether=True, tether_aerodynamics=False)
+    assert by_case[2].options() == ModelOptions(tether_aerodynamics=False)
+    base = ModelOptions(reading="consistent", subsatellite_aerodynamics=False, damping=False)
+    for variant in MODEL_VARIANTS.values():  # a variant sets its flags and keeps the rest of the model
+        options = variant.options(base)
+        assert (options.reading, options.subsatellite_aerodynamics, options.damping) == ("consistent", False, False)
+        assert RunConfig().with_values(variant.flags).options == variant.options()

@@ -23,7 +23,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from tether_analysis.core import analyse, stability_map, stability_summary
-from tether_sim.config import checked_parameters
+from tether_sim.config import MODEL_VARIANTS, checked_parameters
 from tether_sim.core import (
     INTEGRATORS,
     Discretization,
@@ -339,11 +339,7 @@ def _grid(text: str, name: str) -> np.ndarray:
     return grid
 
 
-VARIANTS = {
-    "full": ModelOptions(),
-    "no_tether_drag": ModelOptions(tether_aerodynamics=False),
-    "massless": ModelOptions(massless_tether=True, tether_aerodynamics=False),
-}
+VARIANTS = {name: variant.options() for name, variant in MODEL_VARIANTS.items()}
 
 
 def _progress(done: int, total: int) -> None:
@@ -453,7 +449,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--length-km", required=True, metavar="A:B:K", help="lengths [km]: A:B:K or one value")
     p.add_argument("--mass-kg", required=True, metavar="A:B:K", help="masses [kg]: A:B:K or one value")
     p.add_argument("--damping", type=_finite_float, default=0.0, metavar="KG_PER_S", help="tether damping c [kg/s]")
-    p.add_argument("--variant", choices=tuple(VARIANTS), default="full", help="model (Fig. 6 cases 3, 2, 1)")
+    cases = ", ".join(str(variant.fig6_case) for variant in MODEL_VARIANTS.values())
+    p.add_argument("--variant", choices=tuple(VARIANTS), default="full", help=f"model (Fig. 6 cases {cases})")
     p.add_argument("--nodes", type=_positive_int, default=16, metavar="N", help="number of nodes N")
     p.add_argument("--stencil", type=_positive_int, default=None, metavar="L", help="adjacent nodes L (default N)")
     p.add_argument("--distribution", choices=("uniform", "chebyshev"), default="chebyshev")

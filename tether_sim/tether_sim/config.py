@@ -125,6 +125,36 @@ class RunConfig:
 CONFIG_KEYS: tuple[str, ...] = tuple(RunConfig().to_mapping())
 
 
+@dataclass(frozen=True)
+class ModelVariant:
+    """A preset model, one of the paper's Fig. 6 cases: the option flags it sets (the others stay)."""
+
+    fig6_case: int
+    label: str  # the case as the Fig. 6 legend names it
+    tether_aerodynamics: bool
+    massless_tether: bool
+
+    @property
+    def flags(self) -> dict[str, bool]:
+        """The option keys (of RunConfig and ModelOptions) that the variant sets."""
+        return {"tether_aerodynamics": self.tether_aerodynamics, "massless_tether": self.massless_tether}
+
+    def options(self, base: ModelOptions | None = None) -> ModelOptions:
+        """`base` (default: the paper's model) with the variant's flags."""
+        return replace(base or ModelOptions(), **self.flags)
+
+
+#: The preset model variants, by the name `tether map --variant` and QueryStability.variant take.
+MODEL_VARIANTS: dict[str, ModelVariant] = {
+    # Fig. 6 case 3: drag on the tether and on the subsatellite
+    "full": ModelVariant(3, "case 3: full model", tether_aerodynamics=True, massless_tether=False),
+    # Fig. 6 case 2: massive tether without drag, drag on the subsatellite only
+    "no_tether_drag": ModelVariant(2, "case 2: C_d = 0", tether_aerodynamics=False, massless_tether=False),
+    # Fig. 6 case 1: massless straight tether (a spring), drag on the subsatellite only
+    "massless": ModelVariant(1, "case 1: m = 0, C_d = 0", tether_aerodynamics=False, massless_tether=True),
+}
+
+
 def checked_parameters(base: TetherParameters, changes: Mapping[str, float]) -> TetherParameters:
     """`base` with the changes, validated; finite values whose derived quantities overflow or vanish
     (characteristic products, orbit rate) are refused too, naming the changed keys."""

@@ -13,6 +13,7 @@ from tether_msgs.msg import Spectrum, StabilityReport, TetherState
 from tether_msgs.srv import QueryStability
 from tether_msgs_py import conversions, names
 from tether_msgs_py.qos import LATCHED_QOS, STREAM_QOS
+from tether_sim.config import MODEL_VARIANTS
 from tether_sim.core import Discretization, TetherModel, TetherParameters
 from tether_sim.nodes.sim import SimNode
 
@@ -111,6 +112,10 @@ def test_overrides_and_variants(suite):
     assert "longitudinal" in answer.report.kinds
     massless = call(node, client, QueryStability.Request(use_live_config=True, variant="massless", modes=2))
     assert massless.success and len(massless.report.kinds) == 2
+    for name, variant in MODEL_VARIANTS.items():
+        answer = call(node, client, QueryStability.Request(use_live_config=True, variant=name, modes=2))
+        assert answer.success, answer.message
+        assert {k: getattr(answer.report.config, k) for k in variant.flags} == variant.flags
 
 
 @pytest.mark.parametrize(

@@ -29,7 +29,7 @@ from tether_msgs.msg import Spectrum, StabilityReport, TetherConfig, TetherState
 from tether_msgs.srv import QueryStability
 from tether_msgs_py import conversions, names
 from tether_msgs_py.qos import LATCHED_QOS, STREAM_QOS
-from tether_sim.config import ConfigError, RunConfig
+from tether_sim.config import MODEL_VARIANTS, ConfigError, RunConfig
 from tether_sim.core import EquilibriumError, TetherModel
 
 from ..core.spectrum import NotReadyError, StreamingSpectrum
@@ -41,11 +41,8 @@ SIGNALS = {
     "x_l": ("m", lambda s: s["x"][-1]),
     "tension_shuttle": ("N", lambda s: s["tension"][0]),
 }
-VARIANTS = {
-    "full": {"tether_aerodynamics": True, "massless_tether": False},
-    "no_tether_drag": {"tether_aerodynamics": False, "massless_tether": False},
-    "massless": {"tether_aerodynamics": False, "massless_tether": True},
-}
+#: variant name -> the option keys it overrides in the queried configuration
+VARIANTS = {name: variant.flags for name, variant in MODEL_VARIANTS.items()}
 DEFAULT_MODES = 10
 MAX_MODES = 200
 CACHE_SIZE = 64

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from tether_sim.config import MODEL_VARIANTS
 from tether_sim.core import (
     Discretization,
     Equilibrium,
@@ -28,9 +29,7 @@ from ..core.sweep import StabilityMap, stability_map
 NO_AERO = ModelOptions(tether_aerodynamics=False, subsatellite_aerodynamics=False)
 #: Fig. 6: case 1 massless tether without tether drag; case 2 massive, no tether drag; case 3 full.
 FIG6_CASES = {
-    "case 1: m = 0, C_d = 0": ModelOptions(massless_tether=True, tether_aerodynamics=False),
-    "case 2: C_d = 0": ModelOptions(tether_aerodynamics=False),
-    "case 3: full model": ModelOptions(),
+    variant.label: variant.options() for variant in sorted(MODEL_VARIANTS.values(), key=lambda v: v.fig6_case)
 }
 #: Time histories (Figs. 7, 8) use 12 global Chebyshev nodes: the first modes to 0.1 % in frequency
 #: and 3 % in growth rate against 24, at a quarter of the cost; the linear reference uses the same model.
