@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from tether_sim.config import CONFIG_KEYS, ConfigError, RunConfig, load_scenario
+from tether_sim.config import CONFIG_KEYS, MODEL_VARIANTS, ConfigError, RunConfig, load_scenario
+from tether_sim.core import ModelOptions
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
@@ -91,3 +92,42 @@ def test_yaml_bomb_is_refused_quickly(tmp_path):
 def test_missing_file():
     with pytest.raises(ConfigError, match="cannot read"):
         load_scenario("/nonexistent/scenario.yaml")
+
+
+#: The keys that change how a run is integrated, paced or started, not the model or its spectrum.
+RUN_ONLY_KEYS = {"scenario", "integrator", "rate_factor", "publish_rate_hz", "tip_velocity_m_s", "tip_displacement_m"}
+OTHER_VALUES = {"nodes": 21, "stencil": 5, "distribution": "uniform", "reading": "consistent", "integrator": "radau"}
+
+
+@pytest.mark.parametrize("key", CONFIG_KEYS)
+def test_model_key_changes_with_the_model_only(key):
+    base = RunConfig()
+    value = base.to_mapping()[key]
+    if key in OTHER_VALUES:
+        other = OTHER_VALUES[key]
+    elif isinstance(value, bool):
+        other = not value
+    elif isinstance(value, str):
+        other = value + "_other"
+    elif isinstance(value, list):
+        other = [v + 0.5 for v in value]
+    else:
+        other = 1.1 * value if value else 1.0
+    changed = base.with_values({key: other})
+    assert changed != base
+    assert (changed.model_key == base.model_key) == (key in RUN_ONLY_KEYS)
+    assert hash(RunConfig().with_values(base.to_mapping()).model_key) == hash(base.model_key)
+
+
+def test_model_variants_are_the_three_fig6_cases():
+    """Case 1 massless tether without tether drag, case 2 massive without tether drag, case 3 full."""
+    by_case = {variant.fig6_case: variant for variant in MODEL_VARIANTS.values()}
+    assert sorted(by_case) == [1, 2, 3] and all(v.label.startswith(f"case {n}:") for n, v in by_case.items())
+    assert MODEL_VARIANTS["full"].options() == ModelOptions()
+    assert by_case[1].options() == ModelOptions(massless_tether=True, tether_aerodynamics=False)
+    assert by_case[2].options() == ModelOptions(tether_aerodynamics=False)
+    base = ModelOptions(reading="consistent", subsatellite_aerodynamics=False, damping=False)
+    for variant in MODEL_VARIANTS.values():  # a variant sets its flags and keeps the rest of the model
+        options = variant.options(base)
+        assert (options.reading, options.subsatellite_aerodynamics, options.damping) == ("consistent", False, False)
+        assert RunConfig().with_values(variant.flags).options == variant.options()

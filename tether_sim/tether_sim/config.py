@@ -59,6 +59,12 @@ class RunConfig:
     def perturbation(self) -> Perturbation:
         return Perturbation(tip_velocity_m_s=self.tip_velocity_m_s, tip_displacement_m=self.tip_displacement_m)
 
+    @property
+    def model_key(self) -> tuple[TetherParameters, Discretization, ModelOptions]:
+        """What the model, its equilibrium and its spectrum depend on, hashable: the parameters, the
+        discretization and the options (not the integrator, pacing, perturbation or scenario name)."""
+        return (self.parameters, self.discretization, self.options)
+
     def to_mapping(self) -> dict[str, Any]:
         """Flat mapping with the TetherConfig field names (stencil 0 = global)."""
         d = self.discretization
@@ -117,6 +123,36 @@ class RunConfig:
 
 
 CONFIG_KEYS: tuple[str, ...] = tuple(RunConfig().to_mapping())
+
+
+@dataclass(frozen=True)
+class ModelVariant:
+    """A preset model, one of the paper's Fig. 6 cases: the option flags it sets (the others stay)."""
+
+    fig6_case: int
+    label: str  # the case as the Fig. 6 legend names it
+    tether_aerodynamics: bool
+    massless_tether: bool
+
+    @property
+    def flags(self) -> dict[str, bool]:
+        """The option keys (of RunConfig and ModelOptions) that the variant sets."""
+        return {"tether_aerodynamics": self.tether_aerodynamics, "massless_tether": self.massless_tether}
+
+    def options(self, base: ModelOptions | None = None) -> ModelOptions:
+        """`base` (default: the paper's model) with the variant's flags."""
+        return replace(base or ModelOptions(), **self.flags)
+
+
+#: The preset model variants, by the name `tether map --variant` and QueryStability.variant take.
+MODEL_VARIANTS: dict[str, ModelVariant] = {
+    # Fig. 6 case 3: drag on the tether and on the subsatellite
+    "full": ModelVariant(3, "case 3: full model", tether_aerodynamics=True, massless_tether=False),
+    # Fig. 6 case 2: massive tether without drag, drag on the subsatellite only
+    "no_tether_drag": ModelVariant(2, "case 2: C_d = 0", tether_aerodynamics=False, massless_tether=False),
+    # Fig. 6 case 1: massless straight tether (a spring), drag on the subsatellite only
+    "massless": ModelVariant(1, "case 1: m = 0, C_d = 0", tether_aerodynamics=False, massless_tether=True),
+}
 
 
 def checked_parameters(base: TetherParameters, changes: Mapping[str, float]) -> TetherParameters:
