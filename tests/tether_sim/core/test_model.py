@@ -126,6 +126,22 @@ def test_coloured_jacobian_equals_the_dense_one(report):
     np.testing.assert_array_equal(coloured, dense)
 
 
+@pytest.mark.parametrize(
+    "variant",
+    [{"damping_kg_s": 2.0}, {"drag": False}, {"subsatellite_mass_kg": 300.0, "length_m": 40e3}],
+    ids=["damping", "no drag", "other parameters"],
+)
+def test_a_shared_colouring_fits_every_model_of_its_pattern(variant):
+    """The colouring is found once per sparsity pattern (grid and which terms are present) and
+    shared: the Jacobian of each model stays exactly the dense one."""
+    m = model(Discretization(30, 3, "uniform"), **variant)
+    state = Perturbation(tip_velocity_m_s=(0.2, 0.4)).apply(m, spectrum(m)[1].state)
+    np.testing.assert_array_equal(m.jacobian(state), m._dense_jacobian(state))
+    again = model(Discretization(30, 3, "uniform"), **variant)
+    again.jacobian(state)
+    assert again._colouring is m._colouring
+
+
 def smooth_state(m):
     """A stretched, bent, moving tether given by smooth functions of s0 (the same curve on every grid)."""
     s = m.s0[1:]

@@ -12,6 +12,7 @@ and every method also accepts a batch of states as the columns of a
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Literal
@@ -107,6 +108,10 @@ class Discretization:
 
 #: Below this fraction of non-zeros the Jacobian is formed by coloured columns.
 SPARSE_FRACTION = 0.25
+#: Colourings kept per sparsity pattern (TetherModel._sparsity_key), shared by the models of a process.
+MAX_COLOURINGS = 32
+_COLOURINGS: dict[tuple, tuple | bool] = {}
+_COLOURINGS_LOCK = threading.Lock()
 
 
 def _column_colouring(jac: Array) -> tuple | bool:
@@ -344,7 +349,16 @@ class TetherModel:
         generic state), and one complex evaluation per group recovers them all.
         """
         if self._colouring is None:
-            self._colouring = _column_colouring(self._dense_jacobian(self._generic_state()))
+            key = self._sparsity_key()
+            with _COLOURINGS_LOCK:
+                colouring = _COLOURINGS.get(key)
+            if colouring is None:
+                colouring = _column_colouring(self._dense_jacobian(self._generic_state()))
+                with _COLOURINGS_LOCK:
+                    if len(_COLOURINGS) >= MAX_COLOURINGS:
+                        _COLOURINGS.pop(next(iter(_COLOURINGS)))
+                    _COLOURINGS[key] = colouring
+            self._colouring = colouring
         if self._colouring is False:
             return self._dense_jacobian(state)
         rows, cols, colour, count = self._colouring
@@ -354,6 +368,12 @@ class TetherModel:
         jac = np.zeros((self.state_size, self.state_size))
         jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
         return jac
+
+    def _sparsity_key(self) -> tuple:
+        """What the Jacobian's sparsity pattern depends on: the grid and which terms are present."""
+        d, o = self.discretization, self.options
+        active = (self.tether_drag_coefficient != 0, self.tip_drag_coefficient != 0, self.damping_coefficient != 0)
+        return (d.nodes, d.stencil_size, d.distribution, o.reading, o.massless_tether, active)
 
     def _dense_jacobian(self, state: Array) -> Array:
         n = self.state_size
