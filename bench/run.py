@@ -31,7 +31,15 @@ import numpy as np
 import scipy.integrate
 
 from tether_analysis.core import analyse, stability_map
-from tether_sim.core import Discretization, ModelOptions, Perturbation, TetherModel, make_stepper, solve_equilibrium
+from tether_sim.core import (
+    Discretization,
+    ModelOptions,
+    Perturbation,
+    Stepper,
+    TetherModel,
+    make_stepper,
+    solve_equilibrium,
+)
 from tether_sim.core.parameters import TetherParameters
 
 ORBIT = 2.0 * math.pi  # dimensionless time of one orbit
@@ -47,10 +55,18 @@ TARGETS = {
 }
 
 
-def timed(fn: Callable[[], object]) -> tuple[float, object]:
-    start = time.perf_counter()
-    value = fn()
-    return time.perf_counter() - start, value
+#: Timed runs of each simulation-speed figure; the shortest counts (the others include interference).
+REPEATS = 3
+
+
+def timed(fn: Callable[[], object], repeats: int = 1) -> tuple[float, object]:
+    """The shortest wall time of `repeats` runs of fn, and its value."""
+    walls = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        value = fn()
+        walls.append(time.perf_counter() - start)
+    return min(walls), value
 
 
 def perturbed(model: TetherModel) -> np.ndarray:
@@ -68,12 +84,26 @@ STEP_FRACTIONS = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.125, 0.09, 0.0625)
 DOPRI5_RTOLS = (1e-8, 7e-9, 5e-9, 3e-9, 2e-9, 1e-9)
 
 
-def rk4_orbit(model: TetherModel, y0: np.ndarray, fraction: float = 1.0) -> tuple[float, np.ndarray, int]:
+def rk4_orbit(
+    model: TetherModel, y0: np.ndarray, fraction: float = 1.0, repeats: int = REPEATS
+) -> tuple[float, np.ndarray, int]:
     """Wall time, final state and step count of one orbit of RK4 at fraction x the default step."""
-    stepper = make_stepper("rk4", model, y0)
-    stepper = make_stepper("rk4", model, y0, step_size=fraction * stepper.step_size)
-    wall, y = timed(lambda: stepper.advance_to(ORBIT))
-    return wall, y, stepper.nsteps
+    step = fraction * make_stepper("rk4", model, y0).step_size
+    steppers = []
+
+    def run() -> np.ndarray:
+        steppers.append(make_stepper("rk4", model, y0, step_size=step))
+        return steppers[-1].advance_to(ORBIT)
+
+    wall, y = timed(run, repeats)
+    return wall, y, steppers[-1].nsteps
+
+
+def dopri5_orbit(model: TetherModel, y0: np.ndarray, rtol: float) -> Stepper:
+    """The dopri5 stepper after one orbit at rtol (atol = rtol / 100)."""
+    stepper = make_stepper("dopri5", model, y0, rtol=rtol, atol=1e-2 * rtol)
+    stepper.advance_to(ORBIT)
+    return stepper
 
 
 def simulation_speed(out: dict, log: Callable[[str], None]) -> None:
@@ -108,7 +138,8 @@ def simulation_speed(out: dict, log: Callable[[str], None]) -> None:
 
     for label, fun in (("", model.rhs), ("_numpy_rhs", numpy_model.rhs)):
         base_s, base = timed(
-            lambda fun=fun: scipy.integrate.solve_ivp(fun, (0, ORBIT), y0, method="RK45", rtol=1e-8, atol=1e-10)
+            lambda fun=fun: scipy.integrate.solve_ivp(fun, (0, ORBIT), y0, method="RK45", rtol=1e-8, atol=1e-10),
+            REPEATS,
         )
         base = base.y[:, -1]
         out[f"rk45_orbit_wall_s{label}"] = base_s
@@ -117,16 +148,16 @@ def simulation_speed(out: dict, log: Callable[[str], None]) -> None:
     # Equal accuracy: the largest RK4 step, and the loosest dopri5 tolerance, whose tip error is no
     # worse than the baseline's; the faster of the two is the project's answer to the baseline.
     for fraction in STEP_FRACTIONS:
-        rk4_wall, matched, rk4_steps = rk4_orbit(model, y0, fraction)
+        rk4_wall, matched, rk4_steps = rk4_orbit(model, y0, fraction, repeats=1)
         if error_m(matched) <= base_error:
             break
+    rk4_wall, matched, rk4_steps = rk4_orbit(model, y0, fraction)
     rk4_error = error_m(matched)
     for rtol in DOPRI5_RTOLS:
-        stepper = make_stepper("dopri5", model, y0, rtol=rtol, atol=1e-2 * rtol)
-        dopri5_wall, matched = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
-        if error_m(matched) <= base_error:
+        dopri5_wall, stepper = timed(lambda rtol=rtol: dopri5_orbit(model, y0, rtol), REPEATS)
+        if error_m(stepper.y) <= base_error:
             break
-    dopri5_error = error_m(matched)
+    dopri5_error = error_m(stepper.y)
     best_wall = min(rk4_wall, dopri5_wall)
     out.update(
         speedup_vs_rk45=out["rk45_orbit_wall_s"] / best_wall,
@@ -180,9 +211,9 @@ def work_precision(out: dict, log: Callable[[str], None]) -> None:
 def stability(out: dict, log: Callable[[str], None]) -> None:
     model = TetherModel(TetherParameters(), Discretization(115, 3, "uniform"))
     analyse(model, modes=5, method="shift-invert")  # warm caches (grid operators)
-    first5, _ = timed(lambda: analyse(model, modes=5, method="shift-invert"))
+    first5, _ = timed(lambda: analyse(model, modes=5, method="shift-invert"), REPEATS)
     eq = solve_equilibrium(model)
-    dense, _ = timed(lambda: np.linalg.eigvals(model.jacobian(eq.state)))
+    dense, _ = timed(lambda: np.linalg.eigvals(model.jacobian(eq.state)), REPEATS)
     out.update(eig_first5_n115_s=first5, eig_dense_n115_s=dense)
     log(f"N = 115 (L = 3): equilibrium + first 5 modes (shift-invert) {first5 * 1e3:.1f} ms; "
         f"Jacobian + full dense spectrum {dense * 1e3:.1f} ms")  # fmt: skip
@@ -198,6 +229,7 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
     from ament_index_python.packages import get_package_prefix
     from diagnostic_msgs.msg import DiagnosticArray
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import SetBool
 
@@ -229,10 +261,11 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
     node = rclpy.create_node("bench_client", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    latencies, diagnostics = [], []
+    latencies, diagnostics, received_steps = [], [], []
     node.create_subscription(
         TetherState, names.STATE_TOPIC,
-        lambda msg, info: latencies.append((info["received_timestamp"] - info["source_timestamp"]) * 1e-6), STREAM_QOS,
+        lambda msg, info: (latencies.append((info["received_timestamp"] - info["source_timestamp"]) * 1e-6),
+                           received_steps.append(msg.step_count)), STREAM_QOS,
     )  # fmt: skip
     node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, diagnostics.append, STREAM_QOS)
     client = node.create_client(QueryStability, names.STABILITY_SERVICE)
@@ -272,7 +305,16 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
     values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
     published = int(values.get("states_published", -1))
     with (workdir / "bench" / "bench_0.mcap").open("rb") as stream:
-        summary = make_reader(stream).get_summary()
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        recorded_steps = [m.step_count for _, _, _, m in reader.iter_decoded_messages(topics=["/" + names.STATE_TOPIC])]
+    missed = sorted(set(recorded_steps) - set(received_steps))
+    if missed:  # where in the run the client's losses fell (index among the recorded states)
+        log(
+            f"  client missed {len(missed)} state(s), at recorded index "
+            + ", ".join(str(recorded_steps.index(k)) for k in missed[:10])
+            + f" of {len(recorded_steps)}"
+        )
     recorded = sum(
         count for cid, count in summary.statistics.channel_message_counts.items()
         if summary.channels[cid].topic == "/" + names.STATE_TOPIC

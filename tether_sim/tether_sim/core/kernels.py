@@ -94,10 +94,21 @@ def compile_rhs(model: TetherModel) -> CompiledRhs | None:
     return CompiledRhs(tether_rhs, data)
 
 
-def _density(h, scalars, table_altitude, table_log_rho, table_slope):
-    """rho~ at altitude h (m), eq. (16c), log-linear in the table (TabulatedAtmosphere.density)."""
-    j = min(max(np.searchsorted(table_altitude, h, side="right") - 1, 0), table_altitude.size - 2)
-    return np.exp(table_log_rho[j] + table_slope[j] * (h - table_altitude[j])) / scalars[9]
+def _segment(h, j, table_altitude):
+    """The table segment of altitude h, table[j] <= h < table[j + 1] clipped to [0, size - 2] (as
+    TabulatedAtmosphere._segment), walked from segment j: the nodes come in order of altitude, so
+    from one node to the next the walk is a step or none."""
+    last = table_altitude.size - 2
+    while j > 0 and h < table_altitude[j]:
+        j -= 1
+    while j < last and h >= table_altitude[j + 1]:
+        j += 1
+    return j
+
+
+def _density(h, j, sea_level, table_altitude, table_log_rho, table_slope):
+    """rho~ at altitude h (m) in segment j, eq. (16c), log-linear in the table."""
+    return np.exp(table_log_rho[j] + table_slope[j] * (h - table_altitude[j])) / sea_level
 
 
 def _tether_rhs_impl(data, state):
@@ -114,7 +125,7 @@ def _tether_rhs_impl(data, state):
 
     # Tension field at all N nodes (TetherModel._tension_field): dr/ds0, 1 + eps, tau.
     work = np.empty((7, count))  # one allocation for the node fields below
-    xs, ys, stretch, tension, rate, fx, fy = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    xs, ys, inverse_stretch, tension, rate, fx, fy = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     for r in range(count):
         dx = 0.0
         dy = 0.0
@@ -132,7 +143,7 @@ def _tether_rhs_impl(data, state):
         sr = np.sqrt(xr * xr + dy * dy)
         xs[r] = xr
         ys[r] = dy
-        stretch[r] = sr
+        inverse_stretch[r] = 1.0 / sr
         tension[r] = pi_s * ((dx * (2.0 + dx) + dy * dy) / (sr + 1.0))
         if damping != 0.0:
             rate[r] = (xr * du + dy * dv) / sr
@@ -147,13 +158,16 @@ def _tether_rhs_impl(data, state):
     out[: 2 * n] = state[u0:]  # d(x, y)/dt = (u, v)
     if reading == 0:  # tau dr/ds at every node
         for r in range(count):
-            fx[r] = tension[r] * xs[r] / stretch[r]
-            fy[r] = tension[r] * ys[r] / stretch[r]
+            q = tension[r] * inverse_stretch[r]
+            fx[r] = q * xs[r]
+            fy[r] = q * ys[r]
     else:  # W tau dr/ds for the weak form
         for r in range(count):
-            fx[r] = weights[r] * tension[r] * xs[r] / stretch[r]
-            fy[r] = weights[r] * tension[r] * ys[r] / stretch[r]
+            q = weights[r] * tension[r] * inverse_stretch[r]
+            fx[r] = q * xs[r]
+            fy[r] = q * ys[r]
     need_density = tether_drag != 0.0 or tip_drag != 0.0
+    segment = _segment(altitude, 0, table_altitude)  # the Shuttle's, where the walk starts
     for i in range(n):
         x, u, v = state[i], state[u0 + i], state[v0 + i]
         ax = 2.0 * v + 3.0 * x
@@ -161,7 +175,9 @@ def _tether_rhs_impl(data, state):
         wind = v - pi_omega * (pi_l - x)  # eq. (9)
         rho_speed = 0.0  # rho~ V~
         if need_density and (tether_drag != 0.0 or i == n - 1):
-            rho = _density(altitude - x * length, scalars, table_altitude, table_log_rho, table_slope)
+            h = altitude - x * length
+            segment = _segment(h, segment, table_altitude)
+            rho = _density(h, segment, scalars[9], table_altitude, table_log_rho, table_slope)
             rho_speed = rho * np.sqrt(wind * wind + u * u)
         drag = -rho_speed * wind  # Y~ / (Pi_A dx/ds), eq. (16a)
         if reading == 0:  # collocation: eqs. (14)-(15) at nodes 2..N-1, (17) at node N
@@ -171,10 +187,10 @@ def _tether_rhs_impl(data, state):
                 for k in range(di_p[i], di_p[i + 1]):
                     gx += di_v[k] * fx[di_i[k]]
                     gy += di_v[k] * fy[di_i[k]]
-                ax += gx / stretch[i + 1]
-                ay += gy / stretch[i + 1]
+                ax += gx * inverse_stretch[i + 1]
+                ay += gy * inverse_stretch[i + 1]
                 if tether_drag != 0.0:
-                    ay += tether_drag * (xs[i + 1] / stretch[i + 1]) * drag
+                    ay += tether_drag * (xs[i + 1] * inverse_stretch[i + 1]) * drag
             else:
                 tip_x, tip_y = 0.0, 0.0
                 if tip_drag != 0.0:  # eq. (17): -Pi_A Pi_C rho~_l V~_l (u~_l, v~_l - Pi_omega (Pi_l - x~_l))
@@ -201,6 +217,7 @@ def _tether_rhs_impl(data, state):
 
 
 if AVAILABLE:
+    _segment = jit(_segment)
     _density = jit(_density)
 #: The compiled right-hand side, tether_rhs(data, state) (None without numba).
 tether_rhs = jit(_tether_rhs_impl)

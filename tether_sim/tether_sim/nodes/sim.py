@@ -86,6 +86,9 @@ DIAGNOSTICS_PERIOD_S = 1.0
 TICK_BUDGET = 0.8
 #: The longest the sim waits for its subscribers before it starts anyway.
 START_HOLD_LIMIT_S = 30.0
+#: After the wanted subscribers match, the hold lasts this much longer: discovery is per side, and a
+#: subscriber that the sim already counts may not know the sim yet and would drop the first states.
+DISCOVERY_SETTLE_S = 0.5
 
 
 class SimNode(Node):
@@ -117,6 +120,7 @@ class SimNode(Node):
         self.frame_id = str(self.get_parameter("frame_id").value)
         self._wanted_subscribers = int(self.get_parameter("start_after_subscribers").value)
         self._hold_until = time.monotonic() + START_HOLD_LIMIT_S
+        self._matched_at = math.inf  # when the wanted subscribers were first all matched
 
         self.state_pub = self.create_publisher(TetherState, names.STATE_TOPIC, STREAM_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, STREAM_QOS)
@@ -136,7 +140,8 @@ class SimNode(Node):
         self._timer = self.create_timer(1.0 / config.publish_rate_hz, self._tick)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._publish_config()
-        self._publish_state()
+        if not self._wanted_subscribers:  # otherwise t = 0 is published when the hold ends
+            self._publish_state()
         eq = self.runner.equilibrium.summary()
         self.get_logger().info(
             f"tether {config.parameters.length_m / 1e3:g} km, {config.parameters.subsatellite_mass_kg:g} kg: "
@@ -149,6 +154,10 @@ class SimNode(Node):
         wall_dt, self._last_tick = now - self._last_tick, now
         if self._wanted_subscribers:
             if self.state_pub.get_subscription_count() < self._wanted_subscribers and now < self._hold_until:
+                self._matched_at = math.inf
+                return
+            self._matched_at = min(self._matched_at, now)
+            if now < self._matched_at + DISCOVERY_SETTLE_S and now < self._hold_until:
                 return
             if now >= self._hold_until:
                 self.get_logger().warning(f"starting without {self._wanted_subscribers} state subscribers")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from tether_sim.core import IntegrationError, Perturbation, make_stepper
+from tether_sim.core import Discretization, IntegrationError, Perturbation, make_stepper
 from tether_sim.core.steppers import DormandPrince45, RationalRungeKutta, RungeKutta4, ScipyStepper, stable_step
 
 from ..helpers import model, spectrum
@@ -127,17 +127,24 @@ def test_dopri5_error_follows_its_tolerance(report):
     assert all(100**0.2 * 0.7 < r < 100**0.2 * 1.5 for r in ratios)  # steps ~ rtol^(-1/5)
 
 
-def test_dopri5_takes_the_steps_of_scipys_rk45():
-    """Same pair, same control: the accepted steps match scipy's RK45 to within a few."""
+def test_dopri5_follows_scipys_rk45_with_fewer_rejections(report):
+    """Same pair and tolerances: the same solution to within the tolerance, about as many accepted
+    steps, and fewer rejected ones on the tether (stability-limited steps, where the stabilized
+    control keeps the step size from oscillating)."""
     import scipy.integrate
 
-    m = model()
+    m = model(Discretization(30, 3, "uniform"))
     eq = spectrum(m)[1]
     y0 = Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(m, eq.state)
     ours = make_stepper("dopri5", m, y0, rtol=1e-8, atol=1e-10)
-    theirs = scipy.integrate.solve_ivp(m.rhs, (0.0, 1.0), y0, method="RK45", rtol=1e-8, atol=1e-10)
-    np.testing.assert_allclose(ours.advance_to(1.0), theirs.y[:, -1], rtol=0, atol=1e-8)
-    assert abs(ours.nsteps - (theirs.t.size - 1)) <= 3
+    theirs = scipy.integrate.solve_ivp(m.rhs, (0.0, 3.0), y0, method="RK45", rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(ours.advance_to(3.0), theirs.y[:, -1], rtol=0, atol=1e-7)
+    accepted = theirs.t.size - 1
+    rejected = (theirs.nfev - 2) // 6 - accepted  # 6 evaluations per attempt, 2 for the first step
+    report(f"over t = 3 (N = 30, L = 3): dopri5 {ours.nsteps} steps, {ours.rejected} rejected; "
+           f"scipy RK45 {accepted} steps, {rejected} rejected")  # fmt: skip
+    assert abs(ours.nsteps - accepted) <= 0.1 * accepted
+    assert ours.rejected < rejected
 
 
 def test_dopri5_lands_on_targets_and_bounds_its_work():
