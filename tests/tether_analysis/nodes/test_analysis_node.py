@@ -136,16 +136,20 @@ def test_concurrent_queries_are_all_answered_while_spectra_flow(graph, suite):
     spectra = []
     graph.node("spectra2").create_subscription(Spectrum, names.SPECTRUM_TOPIC, spectra.append, STREAM_QOS)
     wait_for(client.service_is_ready, what="service")
+    wait_for(lambda: spectra, timeout_s=30, what="a first spectrum")
+    start = time.monotonic()
     futures = [
         client.call_async(
             QueryStability.Request(use_live_config=True, override_names=["nodes"], override_values=[float(n)], modes=3)
         )
-        for n in (24, 28, 32, 36, 40, 44)
+        for n in (60, 70, 80, 90, 100, 110)
     ]
     received_before = len(spectra)
-    wait_for(lambda: all(f.done() for f in futures), timeout_s=60, what="six answers")
+    wait_for(lambda: all(f.done() for f in futures), timeout_s=120, what="six answers")
+    window = time.monotonic() - start
     assert all(f.result().success for f in futures)
-    assert len(spectra) > received_before  # the spectra kept flowing during the queries
+    # the spectra kept flowing during the queries (at 5 Hz; the window is seconds long)
+    assert window > 0.5 and len(spectra) > received_before, (window, len(spectra) - received_before)
     assert analysis.states_received > 0
 
 
