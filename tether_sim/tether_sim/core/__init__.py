@@ -4,6 +4,7 @@ parameters  - the physical parameter set and the characteristic products (sectio
 atmosphere  - density rho(h), eq. (12), US Standard Atmosphere 1976
 quadrature  - differential quadrature weights (section III)
 model       - the discretized right-hand side, eqs. (14)-(18), and its exact Jacobian
+kernels     - the same right-hand side compiled (numba) for one real state, model's numpy as reference
 equilibrium - the steady state, eqs. (19)-(22)
 steppers    - time integrators behind one step()/advance_to() contract (section IV)
 perturbation, history - initial states and sampled time histories
