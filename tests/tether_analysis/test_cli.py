@@ -154,3 +154,21 @@ def test_paper_quick_writes_tables_and_figures(tmp_path):
     for k in range(2, 9):
         assert list(tmp_path.glob(f"fig{k}_*.png")), k
     assert "Table 3" in result.stdout and "Fig. 8" in result.stdout
+
+
+def test_ctrl_c_stops_a_run_with_one_line():
+    """SIGINT during a long simulation: exit status 130 and one line, no traceback (the interrupt may
+    land inside a compiled loop, where it surfaces wrapped by numba's dispatcher)."""
+    import signal
+    import time
+
+    process = subprocess.Popen(
+        [TETHER, "simulate", "--length-km", "80", "--mass-kg", "1000",
+         "--duration-s", "1e9", "--sample-s", "1e4", "--nodes", "30", "--stencil", "3", "--distribution", "uniform"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    time.sleep(4.0)  # past start-up, into the integration
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130, stderr
+    assert stderr.strip() == "tether: interrupted"

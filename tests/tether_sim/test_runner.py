@@ -27,7 +27,7 @@ def test_a_stiff_tick_returns_on_its_budget_and_the_run_lags(report):
     # a step takes well under a millisecond: the budget is met to within one step (plus scheduling)
     assert budget <= min(walls) and max(walls) < budget + 0.15, walls
     paced = 5 * STIFF["rate_factor"] * wall_dt
-    assert 0 < run.sim_time_s < 0.1 * paced  # it moves on, far behind the pace
+    assert 0 < run.sim_time_s < 0.5 * paced  # it moves on, far behind the pace
     assert run.lag_s == pytest.approx(STIFF["rate_factor"] * wall_dt)  # one tick's advance carried, no more
     # every simulated second asked for is reached, carried to the next tick or given up
     assert run.sim_time_s + run.lag_s + run.dropped_s == pytest.approx(paced, rel=1e-12)

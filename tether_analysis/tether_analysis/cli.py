@@ -39,6 +39,7 @@ from tether_sim.core import (
     solve_equilibrium,
 )
 
+EXIT_INTERRUPTED = 130  # the shell's code for SIGINT
 EXIT_USAGE = 2
 #: Most values along one axis of a `tether map` grid (A:B:K).
 MAX_GRID_POINTS = 1000
@@ -499,6 +500,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CliError as error:
         print(f"tether: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    except (KeyboardInterrupt, SystemError) as error:
+        # Ctrl-C; inside a compiled loop it surfaces as numba's SystemError caused by the interrupt
+        if isinstance(error, SystemError) and not isinstance(error.__cause__, KeyboardInterrupt):
+            raise
+        print("tether: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

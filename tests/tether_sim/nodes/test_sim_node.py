@@ -125,3 +125,20 @@ def test_blow_up_pauses_with_an_error_and_publishes_no_nan(graph):
     assert "non-finite" in error.message
     assert all(np.all(np.isfinite(conversions.state_from_msg(s)["x"])) for s in states)
     assert sim.runner.paused
+
+
+@pytest.mark.parametrize("cause", [KeyboardInterrupt(), RuntimeError("a real fault")], ids=["SIGINT", "fault"])
+def test_an_interrupt_inside_a_compiled_call_is_a_clean_stop(monkeypatch, cause):
+    """SIGINT while the main thread runs a compiled loop reaches Python as a SystemError from numba's
+    dispatcher, caused by the KeyboardInterrupt: main stops cleanly on that and on nothing else."""
+    from tether_sim.nodes import sim
+
+    def interrupted(node):
+        raise SystemError("CPUDispatcher returned a result with an exception set") from cause
+
+    monkeypatch.setattr(sim.rclpy, "spin", interrupted)
+    if isinstance(cause, KeyboardInterrupt):
+        sim.main(["--ros-args", "-p", "nodes:=6"])
+    else:
+        with pytest.raises(SystemError):
+            sim.main(["--ros-args", "-p", "nodes:=6"])

@@ -320,6 +320,9 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except SystemError as error:  # SIGINT during a compiled call reaches Python wrapped by numba's dispatcher
+        if not isinstance(error.__cause__, KeyboardInterrupt):
+            raise
     except (ConfigError, InvalidParameterTypeException, InvalidParameterValueException) as error:
         print(f"tether_sim: error: {error}", flush=True)
         raise SystemExit(2) from None
