@@ -45,6 +45,13 @@ RUN rm -rf /ws/src/*/build /ws/src/*/*.egg-info \
     && colcon build --cmake-args -DBUILD_TESTING=OFF \
     && rm -rf /ws/build /ws/log
 
+# Compile the numba kernels into the install tree's caches now rather than at the first start (a numba
+# that cannot compile them warns, and the numpy path runs).
+RUN source /opt/ros/jazzy/setup.bash && source /ws/install/setup.bash \
+    && python3 -c "from tether_sim.core import TetherModel, make_stepper, solve_equilibrium; \
+m = TetherModel(); y = solve_equilibrium(m).state; \
+make_stepper('rk4', m, y).advance_to(0.01); make_stepper('dopri5', m, y).advance_to(0.01)"
+
 # Parameter files (after the build, so that editing them does not rebuild the packages):
 #   ros2 run tether_sim sim --ros-args --params-file /ws/config/sim.yaml
 COPY config /ws/config

@@ -169,3 +169,33 @@ def test_dopri5_loop_follows_the_python_steps():
     assert fast.kernel is not None and slow.kernel is None
     np.testing.assert_allclose(fast.advance_to(0.5), slow.advance_to(0.5), rtol=0, atol=1e-9 * np.abs(y0).max())
     assert abs(fast.nsteps - slow.nsteps) <= 0.02 * slow.nsteps
+
+
+def test_a_numba_that_cannot_compile_leaves_numpy_in_charge(monkeypatch):
+    """Another numba version may fail to compile a kernel: the model and the steppers warn once and
+    go on with the numpy path, with the same results."""
+    from numba.core.errors import TypingError
+
+    from tether_sim.core.steppers import dormand_prince, runge_kutta4
+
+    def fails(*args):
+        raise TypingError("cannot type this")
+
+    compiled, reference = pair(Discretization(12), damping_kg_s=0.0)
+    y0 = random_states(reference, count=1)[0]
+    monkeypatch.setattr(runge_kutta4, "_rk4_steps_compiled", fails)
+    monkeypatch.setattr(dormand_prince, "_steps_compiled", fails)
+    for name in ("rk4", "dopri5"):
+        stepper = (
+            make_stepper(name, compiled, y0, step_size=1e-3) if name == "rk4" else make_stepper(name, compiled, y0)
+        )
+        with pytest.warns(RuntimeWarning, match="numba could not compile it"):
+            state = stepper.advance_to(0.05)
+        assert stepper.kernel is None
+        expected = (
+            make_stepper(name, reference, y0, step_size=1e-3) if name == "rk4" else make_stepper(name, reference, y0)
+        )
+        np.testing.assert_allclose(state, expected.advance_to(0.05), rtol=0, atol=1e-9)
+    monkeypatch.setattr(kernels, "tether_rhs", fails)
+    with pytest.warns(RuntimeWarning, match="right-hand side: numba could not compile it"):
+        assert TetherModel(backend="auto").compiled_rhs is None

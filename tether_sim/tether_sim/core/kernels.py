@@ -16,6 +16,7 @@ everything runs on numpy.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -29,11 +30,23 @@ if TYPE_CHECKING:
 
 try:
     import numba
+    from numba.core.errors import NumbaError
 except ImportError:  # pragma: no cover - exercised where numba is absent
     numba = None
+    NumbaError = None
 
 #: True when the compiled kernels can be used.
 AVAILABLE = numba is not None
+#: What a numba that cannot compile a kernel raises (another version than the tested one, say):
+#: the caller then goes on with numpy.
+COMPILE_ERRORS: tuple[type[BaseException], ...] = (NumbaError,) if NumbaError is not None else ()
+
+
+def compile_failed(what: str, error: BaseException) -> None:
+    """Warn that a compiled path failed to compile and numpy takes over."""
+    warnings.warn(f"{what}: numba could not compile it ({type(error).__name__}); numpy is used", RuntimeWarning,
+                  stacklevel=3)  # fmt: skip
+
 
 READING_CODES = {"paper": 0, "consistent": 1}
 
@@ -91,6 +104,11 @@ def compile_rhs(model: TetherModel) -> CompiledRhs | None:
         atmosphere._log_rho,
         atmosphere._slope,
     )
+    try:  # compiles on first use (then loads from the cache): a numba that cannot compile it is left out
+        tether_rhs(data, np.concatenate((model.s0[1:], np.zeros(3 * (model.s0.size - 1)))))
+    except COMPILE_ERRORS as error:
+        compile_failed("the right-hand side", error)
+        return None
     return CompiledRhs(tether_rhs, data)
 
 

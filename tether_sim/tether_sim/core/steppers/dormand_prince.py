@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kernels import CompiledRhs, jit, tether_rhs
+from ..kernels import COMPILE_ERRORS, CompiledRhs, compile_failed, jit, tether_rhs
 from .base import IntegrationError, RhsFunction, Stepper
 
 C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
@@ -177,9 +177,14 @@ class DormandPrince45(Stepper):
 
     def _run(self, t_limit: float, max_steps: int) -> int:
         args = (self.y, self._f, self.t, t_limit, self.step_size, self._error_old, self.rtol, self.atol, max_steps)
+        result = None
         if self.kernel is not None:
-            result = _steps_compiled(self.kernel.data, *args)
-        else:
+            try:
+                result = _steps_compiled(self.kernel.data, *args)
+            except COMPILE_ERRORS as error:
+                compile_failed("the Dormand-Prince loop", error)
+                self.kernel = None
+        if result is None:
             result = _steps_numpy(self._counted_fun, *args)
         self.y, self._f, self.t, self.step_size, self._error_old, accepted, rejected, status = result
         if self.kernel is not None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..kernels import CompiledRhs, jit, tether_rhs
+from ..kernels import COMPILE_ERRORS, CompiledRhs, compile_failed, jit, tether_rhs
 from .base import FixedStepStepper, RhsFunction
 
 
@@ -69,8 +69,13 @@ class RungeKutta4(FixedStepStepper):
     def _full_steps(self, t_limit: float, max_steps: int) -> int:
         if self.kernel is None:
             return super()._full_steps(t_limit, max_steps)
-        self.y, self.t, steps = _rk4_steps_compiled(
-            self.kernel.data, self.y, self.t, t_limit, self.step_size, max_steps
-        )
+        try:
+            self.y, self.t, steps = _rk4_steps_compiled(
+                self.kernel.data, self.y, self.t, t_limit, self.step_size, max_steps
+            )
+        except COMPILE_ERRORS as error:
+            compile_failed("the RK4 loop", error)
+            self.kernel = None
+            return super()._full_steps(t_limit, max_steps)
         self.nfev += 4 * steps
         return steps
