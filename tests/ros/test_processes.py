@@ -19,8 +19,16 @@ def test_sim_and_analysis_processes_serve_a_client(processes):
         node.create_subscription(Spectrum, names.SPECTRUM_TOPIC, spectra.append, STREAM_QOS)
         wait_for(lambda: len(states) >= 5, timeout_s=20, what="state from the sim process")
         client = node.create_client(QueryStability, names.STABILITY_SERVICE)
-        answer = call(node, client, QueryStability.Request(use_live_config=True, modes=3), timeout_s=30)
-        assert answer.success and answer.report.config.nodes == 12, answer.message
+        answers = []
+
+        def live_answer() -> bool:  # the analysis may be asked before the latched config reached it
+            answers.append(call(node, client, QueryStability.Request(use_live_config=True, modes=3), timeout_s=30))
+            assert answers[-1].success or "no configuration received" in answers[-1].message, answers[-1].message
+            return answers[-1].success
+
+        wait_for(live_answer, timeout_s=30, what="a live stability answer")
+        answer = answers[-1]
+        assert answer.report.config.nodes == 12, answer.message
         assert list(answer.report.kinds) == ["pendular", "transverse", "longitudinal"]
         wait_for(lambda: spectra, timeout_s=30, what="spectra from the analysis process")
     finally:
