@@ -50,8 +50,9 @@ class TabulatedAtmosphere:
         self.altitude_m = h
         self.density_kg_m3 = rho
         self.source = source
-        self._log_rho = np.log(rho)
-        self._slope = np.diff(self._log_rho) / np.diff(h)
+        #: ln(rho) at the tabulated altitudes, and d ln(rho)/dh on each segment between them (1/m).
+        self.log_density = np.log(rho)
+        self.segment_slope = np.diff(self.log_density) / np.diff(h)
 
     @classmethod
     def from_csv(cls, path: str | Path) -> TabulatedAtmosphere:
@@ -83,7 +84,7 @@ class TabulatedAtmosphere:
     def density(self, altitude_m: ArrayLike) -> NDArray:
         h = np.asarray(altitude_m)
         j = self._segment(h)
-        return np.exp(self._log_rho[j] + self._slope[j] * (h - self.altitude_m[j]))
+        return np.exp(self.log_density[j] + self.segment_slope[j] * (h - self.altitude_m[j]))
 
     def log_density_slope(self, altitude_m: ArrayLike) -> NDArray:
-        return self._slope[self._segment(np.asarray(altitude_m))]
+        return self.segment_slope[self._segment(np.asarray(altitude_m))]

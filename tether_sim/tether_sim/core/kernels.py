@@ -5,13 +5,14 @@ for the exact Jacobian, and every model variant has it.  For a single real state
 fixed by numpy's per-call overhead (about 40 array operations of 40 elements each), which
 bounds an explicit integration to a few thousand steps per second.  The kernel here evaluates
 the same eqs. (14)-(17) for one real state in one compiled loop over the nodes, with the DQ
-matrices in compressed sparse rows (L entries a row for local stencils), and the classical
-Runge-Kutta loop of `steppers.runge_kutta4` advances it without returning to Python.
+matrices in compressed sparse rows (L entries a row for local stencils), and the Runge-Kutta
+loops of `steppers.runge_kutta4` and `steppers.dormand_prince` advance it without returning to
+Python.
 
 It covers both readings with tether drag, subsatellite drag and damping over a tabulated
 atmosphere; other configurations (the massless tether, another `Atmosphere`) use numpy.  The
 tests hold the two paths equal to round-off.  Without numba installed, `AVAILABLE` is False and
-everything runs on numpy.
+everything runs on numpy; a numba that cannot compile a kernel warns, and numpy runs.
 """
 
 from __future__ import annotations
@@ -101,8 +102,8 @@ def compile_rhs(model: TetherModel) -> CompiledRhs | None:
         np.ascontiguousarray(model.quadrature_weights),
         np.ascontiguousarray(model.node_masses),
         atmosphere.altitude_m,
-        atmosphere._log_rho,
-        atmosphere._slope,
+        atmosphere.log_density,
+        atmosphere.segment_slope,
     )
     try:  # compiles on first use (then loads from the cache): a numba that cannot compile it is left out
         tether_rhs(data, np.concatenate((model.s0[1:], np.zeros(3 * (model.s0.size - 1)))))
