@@ -19,6 +19,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -308,6 +309,7 @@ def node_suite(out: dict, log: Callable[[str], None], seconds: float) -> None:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         recorded_steps = [m.step_count for _, _, _, m in reader.iter_decoded_messages(topics=["/" + names.STATE_TOPIC])]
+    shutil.rmtree(workdir)  # the bag has been counted
     missed = sorted(set(recorded_steps) - set(received_steps))
     if missed:  # where in the run the client's losses fell (index among the recorded states)
         log(
