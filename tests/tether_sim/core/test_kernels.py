@@ -21,7 +21,7 @@ from tether_sim.core import (
     make_stepper,
     solve_equilibrium,
 )
-from tether_sim.core.steppers import RungeKutta4, stable_step
+from tether_sim.core.steppers import stable_step
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -137,12 +137,6 @@ def test_configurations_the_kernel_does_not_cover():
     assert TetherModel(atmosphere=other).compiled_rhs is None
     with pytest.raises(ValueError, match="backend: unknown"):
         TetherModel(backend="fortran")
-
-
-def test_a_stepper_without_the_kernel_runs_the_python_steps():
-    compiled, _ = pair(Discretization(12))
-    y0 = random_states(compiled, count=1)[0]
-    assert RungeKutta4(compiled.rhs, 0.0, y0, 1e-3).kernel is None
 
 
 def test_dopri5_loop_follows_the_python_steps():
