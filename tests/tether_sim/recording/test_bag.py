@@ -12,8 +12,7 @@ import pytest
 import yaml
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from geometry_msgs.msg import WrenchStamped
-from mcap.exceptions import EndOfFile
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2 import Reader as RosbagsReader
@@ -34,6 +33,8 @@ from tether_sim.recording.bag import (
     qos_profile_dict,
     validate_bag_name,
 )
+
+from .support import read_streaming
 
 STATE = "/" + names.STATE_TOPIC
 CONFIG = "/" + names.CONFIG_TOPIC
@@ -303,18 +304,6 @@ def test_scene_hangs_the_tether_down_and_colours_it_by_tension():
     assert np.array_equal(flat[0], flat[1])
     with pytest.raises(ValueError, match="one entry per node"):
         scene.tether_scene([0.0], [0.0, 1.0], [1.0], 0, "f")
-
-
-def read_streaming(path: Path) -> list[tuple[str, int]]:
-    """(topic, payload size) of every message that reads in MCAP's non-indexed mode."""
-    found = []
-    with open(path, "rb") as f:
-        try:
-            for _, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
-                found.append((channel.topic, len(message.data)))
-        except EndOfFile:  # the file ends inside a record or without a footer
-            pass
-    return found
 
 
 def test_an_unclosed_bag_reads_in_streaming_mode_losing_at_most_one_chunk(tmp_path, report):

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from mcap.exceptions import EndOfFile
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
@@ -27,6 +26,7 @@ from tether_sim.nodes.record import RecordError, RecordNode
 from tether_sim.recording.bag import MESSAGE_RECORD_OVERHEAD, default_bag_name
 
 from ...ros.harness import PROCESS_TIMEOUT_S, Process, wait_for
+from .support import read_streaming
 
 STATE = "/" + names.STATE_TOPIC
 CONFIG = "/" + names.CONFIG_TOPIC
@@ -139,17 +139,6 @@ def test_a_signal_finishes_the_bag(graph, recorders, tmp_path, how, report):
     assert last.frame_id == conversions.FRAME_ID and len(last.lines[0].points) == NODES
     with RosbagsReader(bag) as reader:
         assert {c.topic: c.msgcount for c in reader.connections} == counts
-
-
-def read_streaming(path: Path) -> list[tuple[str, int]]:
-    found = []
-    with open(path, "rb") as f:
-        try:
-            for _, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
-                found.append((channel.topic, len(message.data)))
-        except EndOfFile:
-            pass
-    return found
 
 
 def test_sigkill_leaves_a_bag_readable_in_streaming_mode_losing_at_most_one_chunk(graph, recorders, tmp_path, report):

@@ -66,9 +66,6 @@ class CompiledRhs:
     function: Any
     data: tuple
 
-    def __call__(self, t: float, state: NDArray[np.float64]) -> NDArray[np.float64]:
-        return self.function(self.data, state)
-
 
 def _csr(matrix: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """(indptr, indices, values) of the non-zeros of a dense matrix."""

@@ -209,7 +209,7 @@ class TetherModel:
             return None
         compiled = kernels.compile_rhs(self)
         if self.backend == "compiled" and compiled is None:
-            reason = "numba is not installed" if not kernels.AVAILABLE else "it does not cover this configuration"
+            reason = "numba is not installed" if not kernels.AVAILABLE else "not covered, or not compiled, here"
             raise ValueError(f"backend: no compiled right-hand side ({reason}); use 'numpy' or 'auto'")
         return compiled
 
