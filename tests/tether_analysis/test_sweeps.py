@@ -30,6 +30,7 @@ from tether_analysis.sweeps import Axis, Design, Range, SweepStore, Work, as_gri
 from tether_analysis.sweeps.design import BLOCK
 from tether_analysis.sweeps.engine import DaskEngine, InProcess
 from tether_analysis.sweeps.output import write_map_csv, write_sweep_csv
+from tether_analysis.sweeps.tasks import tune_allocator
 from tether_sim.config import RunConfig
 from tether_sim.core import Discretization, ModelOptions, TetherModel, TetherParameters
 
@@ -167,6 +168,16 @@ def test_stability_map_is_the_same_in_process_and_on_a_local_cluster(planar, loc
     assert np.array_equal(maps[0].lengths_m, np.array(LENGTHS_KM) * 1e3)
     with pytest.raises(ValueError, match="length_m"):
         stability_map([-1.0], [1000.0], jobs=1)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.confstr("CS_GNU_LIBC_VERSION") is None,
+                    reason="the allocator's thresholds are glibc's")  # fmt: skip
+def test_workers_keep_freed_memory_for_reuse(local_client):
+    """Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536; prepare_process, which every chunk
+    runs first, sets glibc's thresholds back up in the worker (tune_allocator)."""
+    environments = local_client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert set(environments.values()) == {"65536"}  # what the thresholds are tuned against
+    assert set(local_client.run(tune_allocator).values()) == {True}
 
 
 def test_cli_map_on_an_external_scheduler_writes_the_same_csv(tmp_path, external):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tether_sim.core import Discretization, TetherModel, TetherParameters, solve_equilibrium
-from tether_sim.core.equilibrium import RESIDUAL_TOLERANCE
+from tether_sim.core.equilibrium import FLOOR_FACTOR, RESIDUAL_TOLERANCE, interpolated_guess, solve_from_coarse
 
 from .helpers import model
 
@@ -74,3 +74,24 @@ def test_massless_tether_is_straight():
     eq = solve_equilibrium(TetherModel(TetherParameters(), options=ModelOptions(massless_tether=True)))
     np.testing.assert_allclose(eq.y / eq.tip_y, eq.x / eq.tip_x)
     assert eq.tip_y > 0
+
+
+@pytest.mark.parametrize("stencil", [None, 3])
+def test_a_start_from_a_coarser_grid_finds_the_same_root_sooner(stencil, report):
+    """solve_from_coarse: Newton from the interpolated equilibrium of 3/4 of the nodes reaches the root the
+    straight guess reaches, to Newton's tolerance (positions within 1e-8 l0), in fewer iterations."""
+    fine = model(Discretization(24, stencil, "chebyshev"))
+    coarse = model(Discretization(18, stencil, "chebyshev"))
+    cold = solve_equilibrium(fine)
+    warm = solve_from_coarse(fine, coarse, solve_equilibrium(coarse).state)
+    report(f"L = {stencil}: {cold.iterations} iterations from the straight guess, {warm.iterations} from N = 18; "
+           f"positions differ by {np.max(np.abs(warm.state - cold.state)):.1e} l0")  # fmt: skip
+    assert warm.residual <= max(RESIDUAL_TOLERANCE, FLOOR_FACTOR * warm.residual_floor)
+    assert np.max(np.abs(warm.state - cold.state)) < 1e-8
+    assert warm.iterations < cold.iterations
+
+
+def test_the_interpolated_guess_of_the_same_grid_is_the_state():
+    grid = model(Discretization(12))
+    eq = solve_equilibrium(grid)
+    assert np.allclose(interpolated_guess(grid, grid, eq.state), eq.state, rtol=0, atol=1e-14)

@@ -129,6 +129,19 @@ def test_coloured_jacobian_equals_the_dense_one(planar, report):
     np.testing.assert_allclose(coloured, dense, rtol=0 if planar else 2e-15, atol=0)
 
 
+@pytest.mark.parametrize("stencil", [None, 3], ids=["global", "L = 3"])
+@pytest.mark.parametrize("planar", [True, False], ids=["planar", "3-D"])
+def test_the_position_columns_are_those_of_the_full_jacobian(stencil, planar):
+    """jacobian(positions_only=True), what Newton on the equilibrium takes, is the full Jacobian's
+    position columns (dense: the same complex evaluations, fewer of them; to 1 ulp, as a matrix product
+    over fewer columns may sum in another order)."""
+    m = model(Discretization(16, stencil), planar=planar)
+    state = Perturbation(tip_velocity_m_s=(0.2, 0.4, 0.3 * (not planar))).apply(m, spectrum(m)[1].state)
+    columns = m.jacobian(state, positions_only=True)
+    assert columns.shape == (m.state_size, m.layout.position_slice.stop)
+    np.testing.assert_allclose(columns, m.jacobian(state)[:, m.layout.position_slice], rtol=2e-15, atol=0)
+
+
 @pytest.mark.parametrize(
     "variant",
     [{"damping_kg_s": 2.0}, {"drag": False}, {"subsatellite_mass_kg": 300.0, "length_m": 40e3}],

@@ -222,3 +222,30 @@ def test_rejects_bad_inputs():
             cumulative_integration_matrix(np.array(nodes), 2)
     with pytest.raises(ValueError, match="non-empty"):
         barycentric_weights(np.array([]))
+
+
+@pytest.mark.parametrize("stencil, distribution", CASES)
+def test_interpolation_is_exact_on_the_stencil_polynomials(stencil, distribution):
+    """P reproduces every polynomial of degree < L from the nodes to any target, and takes a node's value
+    on it: the Lagrange interpolant of the DQ stencils."""
+    nodes = node_positions(9, distribution)
+    size = nodes.size if stencil is None else stencil
+    targets = np.concatenate((np.linspace(0.0, 1.0, 23), nodes[[0, 4, 8]]))
+    p = quadrature.interpolation_matrix(nodes, targets, size)
+    for degree in range(size):
+        assert np.allclose(p @ nodes**degree, targets**degree, rtol=0, atol=1e-13)
+    assert np.array_equal(p[-3:], np.eye(nodes.size)[[0, 4, 8]])
+    assert np.all(np.count_nonzero(p, axis=1) <= size)
+
+
+def test_interpolation_uses_the_stencil_around_the_target():
+    """A local stencil takes its L nodes around the target's interval: the error on a smooth function
+    shrinks with the spacing like h^L (L = 3: halving h divides it by about 8)."""
+    errors = []
+    for count in (9, 17, 33):
+        nodes = node_positions(count, "uniform")
+        targets = 0.5 * (nodes[:-1] + nodes[1:])
+        p = quadrature.interpolation_matrix(nodes, targets, 3)
+        errors.append(np.max(np.abs(p @ np.sin(3 * nodes) - np.sin(3 * targets))))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 2.7), orders

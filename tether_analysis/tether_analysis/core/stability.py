@@ -23,6 +23,7 @@ import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from tether_sim.core import Equilibrium, TetherModel, solve_equilibrium
+from tether_sim.core.equilibrium import solve_from_coarse
 from tether_sim.core.model import SPARSE_FRACTION
 
 from .modes import ModeKind, Plane, classify_mode
@@ -115,12 +116,19 @@ def analyse(
     method "shift-invert": the `modes` eigenvalues nearest each dimensionless frequency in
     `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only.
     """
-    eq = solve_equilibrium(model) if equilibrium is None else equilibrium
-    jac = model.jacobian(eq.state)
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
+    coarse_model = coarse_grid(model) if method == "dense" else None
+    coarse_state = None if coarse_model is None else solve_equilibrium(coarse_model).state
+    if equilibrium is not None:
+        eq = equilibrium
+    elif coarse_model is not None:
+        eq = solve_from_coarse(model, coarse_model, coarse_state)
+    else:
+        eq = solve_equilibrium(model)
+    jac = model.jacobian(eq.state)
     blocks = plane_blocks(model, jac)
-    coarse = _coarse_spectra(model) if method == "dense" else None
+    coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
     found = []  # per block: (plane, indices, block matrix, values, vectors or None, resolved)
     for plane, index in blocks:
         block = jac if index is None else jac[np.ix_(index, index)]
@@ -199,16 +207,20 @@ def plane_blocks(model: TetherModel, jac: NDArray[np.float64]) -> list[tuple[Pla
     return [("in", inside), ("out", outside)]
 
 
-def _coarse_spectra(model: TetherModel) -> dict[Plane, NDArray[np.complex128]] | None:
-    """The eigenvalues of each block on the grid with RESOLUTION_RATIO times the nodes (None: every
-    mode counts as resolved, for the massless tether or a grid too small to coarsen)."""
+def coarse_grid(model: TetherModel) -> TetherModel | None:
+    """The model on the grid with RESOLUTION_RATIO times the nodes, which the resolution check compares
+    with (None: every mode counts as resolved, for the massless tether or a grid too small to coarsen)."""
     d = model.discretization
     coarse_nodes = max(4, round(RESOLUTION_RATIO * d.nodes))
     if model.options.massless_tether or coarse_nodes >= d.nodes:
         return None
     stencil = None if d.stencil is None else min(d.stencil, coarse_nodes)
-    coarse = replace(model, discretization=replace(d, nodes=coarse_nodes, stencil=stencil))
-    jac = coarse.jacobian(solve_equilibrium(coarse).state)
+    return replace(model, discretization=replace(d, nodes=coarse_nodes, stencil=stencil))
+
+
+def _coarse_spectra(coarse: TetherModel, state: NDArray[np.float64]) -> dict[Plane, NDArray[np.complex128]]:
+    """The eigenvalues of each block of the coarse grid's linearization at its equilibrium `state`."""
+    jac = coarse.jacobian(state)
     return {
         plane: np.linalg.eigvals(jac if index is None else jac[np.ix_(index, index)])
         for plane, index in plane_blocks(coarse, jac)

@@ -96,13 +96,46 @@ class ChunkResult:
         return int(self.status.size)
 
 
+#: glibc's mallopt parameters (malloc.h) and the values prepare_process gives them: freed memory above
+#: 32 MiB at the top of the heap goes back to the system, and blocks of 4 MiB or more are mapped apart
+#: (the largest value glibc's own dynamic threshold reaches is 32 MiB).
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+TRIM_THRESHOLD_BYTES = 32 * 2**20
+MMAP_THRESHOLD_BYTES = 4 * 2**20
+
+
+def tune_allocator() -> bool:
+    """Keep freed memory for reuse in this process (glibc only; False elsewhere).
+
+    Dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536 (distributed.nanny.pre-spawn-environ),
+    so glibc hands back to the system every freed block at the top of the heap above 64 KiB.  A stability
+    point allocates and frees arrays of about that size thousands of times (the complex-step Jacobian's
+    batches), and each one then faults its pages in again: at N = 24 a point took 1.6 times as long in a
+    worker as in a plain process.  Setting the thresholds here makes every engine's process, and a worker
+    of a cluster started by `dask worker`, allocate alike."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if name is None or not name.startswith("libc.so"):
+        return False
+    libc = ctypes.CDLL(name)
+    if not hasattr(libc, "mallopt"):
+        return False
+    return bool(libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)) and bool(
+        libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+    )
+
+
 @lru_cache(maxsize=1)
 def prepare_process() -> bool:
-    """Once per process: BLAS on one thread (a worker is one core; one thread also makes results
-    independent of the pool size), and the grid operators and compiled kernel of a small model loaded."""
+    """Once per process: the allocator tuned (tune_allocator), BLAS on one thread (a worker is one core; one
+    thread also makes results independent of the pool size), and the grid operators and compiled kernel of
+    a small model loaded."""
     from threadpoolctl import threadpool_limits
 
     global _limits
+    tune_allocator()
     _limits = threadpool_limits(1)
     TetherModel(TetherParameters(), Discretization(8))
     return True

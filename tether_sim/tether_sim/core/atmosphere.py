@@ -156,7 +156,7 @@ class AtmosphereOptions:
     def build(self) -> TabulatedAtmosphere:
         """The atmosphere these options describe (an NRLMSIS profile is sampled once per process)."""
         if self.model == "ussa1976":
-            return TabulatedAtmosphere.ussa1976()
+            return ussa1976_profile()
         return nrlmsis_profile(self.f107, self.f107a, self.ap, self.time_utc, self.longitude_deg)
 
 
@@ -189,6 +189,19 @@ def nrlmsis_density(
     return np.asarray(output[..., pymsis.Variable.MASS_DENSITY], dtype=float).reshape(altitude_km.shape)
 
 
+def _shared(atmosphere: TabulatedAtmosphere) -> TabulatedAtmosphere:
+    """The profile with its arrays read-only: one instance is shared by every model of the process."""
+    for array in (atmosphere.altitude_m, atmosphere.density_kg_m3, atmosphere.log_density, atmosphere.segment_slope):
+        array.setflags(write=False)
+    return atmosphere
+
+
+@lru_cache(maxsize=1)
+def ussa1976_profile() -> TabulatedAtmosphere:
+    """The shipped US Standard Atmosphere 1976 table, read once per process."""
+    return _shared(TabulatedAtmosphere.ussa1976())
+
+
 @lru_cache(maxsize=16)
 def nrlmsis_profile(f107: float, f107a: float, ap: float, time_utc: str, longitude_deg: float) -> TabulatedAtmosphere:
     """NRLMSIS 2.1 sampled every NRLMSIS_STEP_M from NRLMSIS_FLOOR_M to NRLMSIS_CEILING_M, log-linear
@@ -199,7 +212,4 @@ def nrlmsis_profile(f107: float, f107a: float, ap: float, time_utc: str, longitu
     density = nrlmsis_density(altitude, f107, f107a, ap, time_utc, longitude_deg)
     source = (f"NRLMSIS 2.1 (pymsis), F10.7 = {f107:g}, F10.7a = {f107a:g}, Ap = {ap:g}, {time_utc} UTC, "
               f"longitude {longitude_deg:g} deg, latitude 0")  # fmt: skip
-    atmosphere = TabulatedAtmosphere(altitude, density, source=source)
-    for array in (atmosphere.altitude_m, atmosphere.density_kg_m3, atmosphere.log_density, atmosphere.segment_slope):
-        array.setflags(write=False)  # shared by every model of the process
-    return atmosphere
+    return _shared(TabulatedAtmosphere(altitude, density, source=source))

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .model import TetherModel
+from .quadrature import interpolation_matrix
 
 RESIDUAL_TOLERANCE = 1e-10
 #: The residual of positions stored in double precision cannot fall below about
@@ -102,6 +103,29 @@ def straight_guess(model: TetherModel) -> NDArray[np.float64]:
     return state
 
 
+def interpolated_guess(model: TetherModel, source: TetherModel, state: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A start for Newton on `model`: the positions of `source`'s state (another grid of the same tether,
+    its equilibrium say) at `model`'s nodes, by `source`'s own interpolant (Lagrange polynomials over its
+    L adjacent nodes), at rest."""
+    coordinates = np.stack(source.node_coordinates(state)[: model.layout.dimensions], axis=1)
+    grid = source.discretization
+    values = interpolation_matrix(source.s0, model.s0[-model.moving_nodes :], grid.stencil_size) @ coordinates
+    guess = np.zeros(model.state_size)
+    for k, name in enumerate(model.layout.positions):
+        guess[model.layout.block(name)] = values[:, k]
+    return guess
+
+
+def solve_from_coarse(model: TetherModel, coarse: TetherModel, coarse_state: NDArray[np.float64]) -> Equilibrium:
+    """solve_equilibrium of `model` started from the equilibrium of a coarser grid (interpolated_guess);
+    from the straight guess if Newton fails from there.  Either start gives the root to Newton's
+    tolerance; from the interpolated one it takes fewer iterations."""
+    try:
+        return solve_equilibrium(model, interpolated_guess(model, coarse, coarse_state))
+    except EquilibriumError:
+        return solve_equilibrium(model)
+
+
 def solve_equilibrium(
     model: TetherModel,
     guess: NDArray[np.float64] | None = None,
@@ -177,7 +201,7 @@ def _newton(
     for iteration in range(1, max_iterations + 1):
         if not math.isfinite(norm):
             break
-        jac = model.jacobian(state)[n2:, :n2]
+        jac = model.jacobian(state, positions_only=True)[n2:]
         try:
             step = np.linalg.solve(jac, -r)
         except np.linalg.LinAlgError:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -101,37 +102,52 @@ def reel_data(reel: ScaledReel | None) -> tuple[int, NDArray[np.float64]]:
     return REEL_CODES[reel.kind], np.array(values)
 
 
+@lru_cache(maxsize=32)
+def _grid_data(nodes: int, stencil: int, distribution: str) -> tuple[tuple[NDArray[Any], ...], NDArray[np.float64]]:
+    """The kernel's arrays of one grid (built once per process): the CSR parts of D on the moving nodes (node 1
+    is fixed), of D at the interior nodes, of D^T (the weak form) and of the interval integrals (C f)_k, the
+    running sum of a banded matrix; s0 of the moving nodes and the quadrature weights; and d/d eta at the
+    moving nodes' Shuttle column (the reel's transport term)."""
+    from .model import grid_operators
+
+    s0, derivative, cumulative = grid_operators(nodes, stencil, distribution)  # type: ignore[arg-type]
+    intervals = np.diff(np.asarray(cumulative), axis=0)
+    operators = (
+        *_csr(derivative[:, 1:]),
+        *_csr(derivative[1:-1]),
+        *_csr(derivative[:, 1:].T.copy()),
+        *_csr(intervals),
+        np.ascontiguousarray(s0[1:]),
+        np.ascontiguousarray(cumulative[-1]),
+    )
+    return operators, np.ascontiguousarray(derivative[1:, 0])
+
+
 def compile_rhs(model: TetherModel) -> CompiledRhs | None:
     """The compiled twin of model.rhs, or None where the kernel does not cover the model."""
     if (not AVAILABLE or model.options.massless_tether or type(model.atmosphere) is not TabulatedAtmosphere
             or (model.reel is not None and model.reel.kind not in REEL_CODES)):  # fmt: skip
         return None
     pi, p, atmosphere = model.products, model.parameters, model.atmosphere
-    derivative = np.asarray(model.derivative_matrix)
-    # (C f)_k = sum of the interval integrals below node k: C is the running sum of a banded matrix.
-    intervals = np.diff(np.asarray(model.cumulative_matrix), axis=0)
+    d = model.discretization
     scalars = np.array([
         pi.Pi_S, pi.Pi_M, pi.Pi_omega, pi.Pi_l, model.tether_drag_coefficient, model.tip_drag_coefficient,
         model.damping_coefficient,
         p.altitude_m, p.length_m, p.sea_level_density_kg_m3, model.slack_width,
     ])  # fmt: skip
+    operators, shuttle_column = _grid_data(d.nodes, d.stencil_size, d.distribution)
     data = (
         READING_CODES[model.options.reading],
         0 if model.options.planar else 1,
         DAMPING_CODES[model.options.damping_model],
         scalars,
-        *_csr(derivative[:, 1:]),  # D on the moving nodes (node 1 is fixed)
-        *_csr(derivative[1:-1]),  # D at the interior nodes, on all N nodes
-        *_csr(derivative[:, 1:].T.copy()),  # D^T for the weak form
-        *_csr(intervals),
-        np.ascontiguousarray(model.s0[1:]),
-        np.ascontiguousarray(model.quadrature_weights),
+        *operators,
         np.ascontiguousarray(model.node_masses),
         atmosphere.altitude_m,
         atmosphere.log_density,
         atmosphere.segment_slope,
         *reel_data(model.scaled_reel),
-        np.ascontiguousarray(derivative[1:, 0]),  # d/d eta at the moving nodes: the Shuttle's column
+        shuttle_column,
     )
     try:  # compiles on first use (then loads from the cache): a numba that cannot compile it is left out
         state = np.zeros(model.state_size)

@@ -621,8 +621,9 @@ class TetherModel:
         return slack_ramp(tau, self.slack_width) if ramp and self.slack_width else tau
 
     # ------------------------------------------------------------------ derivatives
-    def jacobian(self, state: Array) -> Array:
-        """Exact d rhs / d xi by complex step (every operation of rhs is analytic).
+    def jacobian(self, state: Array, positions_only: bool = False) -> Array:
+        """Exact d rhs / d xi by complex step (every operation of rhs is analytic); positions_only: its
+        columns of the positions only (what Newton on the equilibrium needs).
 
         Local stencils make the Jacobian sparse: its columns are then grouped so that no two in a
         group share a row (greedy colouring of the sparsity pattern, found once per model at a
@@ -639,15 +640,16 @@ class TetherModel:
                         _COLOURINGS.pop(next(iter(_COLOURINGS)))
                     _COLOURINGS[key] = colouring
             self._colouring = colouring
+        columns = self.layout.position_slice.stop if positions_only else self.state_size
         if self._colouring is False:
-            return self._dense_jacobian(state)
+            return self._dense_jacobian(state, columns)
         rows, cols, colour, count = self._colouring
         seeds = np.zeros((self.state_size, count))
         seeds[np.arange(self.state_size), colour] = 1.0
         compressed = np.imag(self.rhs(0.0, np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds))
         jac = np.zeros((self.state_size, self.state_size))
         jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
-        return jac
+        return jac[:, :columns]
 
     def _sparsity_key(self) -> tuple:
         """What the Jacobian's sparsity pattern depends on: the grid and which terms are present."""
@@ -656,9 +658,10 @@ class TetherModel:
         return (d.nodes, d.stencil_size, d.distribution, o.reading, o.damping_model, o.massless_tether, o.planar,
                 active, None if self.reel is None else self.reel.kind)  # fmt: skip
 
-    def _dense_jacobian(self, state: Array) -> Array:
+    def _dense_jacobian(self, state: Array, columns: int | None = None) -> Array:
+        """The first `columns` columns (default all) of the Jacobian, one complex evaluation each."""
         n = self.state_size
-        batch = np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * np.eye(n)
+        batch = np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * np.eye(n, columns)
         return np.imag(self.rhs(0.0, batch)) / COMPLEX_STEP
 
     def _generic_state(self) -> Array:

@@ -107,6 +107,34 @@ def derivative_matrix(nodes: FloatArray, stencil: int) -> FloatArray:
     return d
 
 
+def interpolation_matrix(nodes: FloatArray, targets: FloatArray, stencil: int) -> FloatArray:
+    """P (T x N): (P f)_t is the Lagrange polynomial through the L adjacent nodes around targets[t] at it.
+
+    The L nodes are centred on the interval that holds the target (shifted inside at the ends), and the
+    polynomial is taken in barycentric form, sum_j (w_j / (t - s0_j)) f_j / sum_j w_j / (t - s0_j); a
+    target on a node takes that node's value.
+    """
+    nodes = _checked_nodes(nodes)
+    count = nodes.size
+    _check_stencil(stencil, count)
+    targets = np.asarray(targets, dtype=float)
+    interval = np.clip(np.searchsorted(nodes, targets, side="right") - 1, 0, count - 2)
+    starts = np.clip(interval - (stencil - 2) // 2, 0, count - stencil)
+    columns = starts[:, None] + np.arange(stencil)
+    distinct, which = np.unique(starts, return_inverse=True)
+    weights = _stencil_weights(nodes[distinct[:, None] + np.arange(stencil)])[0][which]
+    distance = targets[:, None] - nodes[columns]
+    on_node = distance == 0.0
+    distance[on_node] = 1.0
+    terms = weights / distance
+    block = terms / terms.sum(axis=1, keepdims=True)
+    hit = np.any(on_node, axis=1)
+    block[hit] = on_node[hit]
+    p = np.zeros((targets.size, count))
+    p[np.arange(targets.size)[:, None], columns] = block
+    return p
+
+
 def cumulative_integration_matrix(nodes: FloatArray, stencil: int) -> FloatArray:
     """Matrix C with (C f)_i ~ integral of f from 0 to s0_i.
 
