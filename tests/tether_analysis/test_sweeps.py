@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from tether_analysis.cli import main as tether_main
-from tether_analysis.core.stability import analyse
+from tether_analysis.core.stability import STABILITY_TOLERANCE, analyse
 from tether_analysis.core.sweep import CONVERGENCE_TOLERANCE, STATUSES, coarse_nodes
 from tether_analysis.sweeps import Axis, Design, Range, SweepStore, Work, as_grid, run_sweep, stability_map
 from tether_analysis.sweeps.design import BLOCK
@@ -151,7 +151,11 @@ def test_engines_agree_bit_for_bit(tmp_path, local_client, external):
 def test_stability_map_is_the_same_in_process_and_on_a_local_cluster(planar, local_client):
     """Figs. 4-6's map (tether paper, bench map30) on the sweep engine: jobs 1 and 2 (3-D; planar: the
     module's LocalCluster passed in) give the same bits, and they are each point's own analysis, the
-    first in-plane mode (3-D: of the first four modes)."""
+    first in-plane mode (3-D: of the first four modes), to the equilibrium's tolerance: a map point's
+    Newton starts from its neighbour's equilibrium, a lone analysis from the straight guess, and the two
+    roots differ within Newton's residual tolerance.  That moves a frequency by about 1e-8 of itself and
+    a real part by about 1e-12 |lambda|; the bounds are 1e-7 and 1e-10 |lambda| (the verdict's round-off,
+    STABILITY_TOLERANCE)."""
     options = ModelOptions(planar=planar)
     cluster = {"engine": DaskEngine(local_client, "local")} if planar else {"jobs": 2}
     maps = [stability_map(LENGTHS_KM, MASSES_KG, discretization=Discretization(NODES), options=options, **engine)
@@ -163,8 +167,10 @@ def test_stability_map_is_the_same_in_process_and_on_a_local_cluster(planar, loc
             p = TetherParameters().with_changes(length_m=length * 1e3, subsatellite_mass_kg=mass)
             result = analyse(TetherModel(p, Discretization(NODES), options), modes=1 if planar else 4)
             first = next(mode for mode in result.modes if mode.plane == "in")
-            point = (maps[0].first_real_1_s[i, j], maps[0].first_imag_rad_s[i, j], maps[0].max_real_1_s[i, j])
-            assert point == (first.real_1_s, first.imag_rad_s, result.max_real_1_s)
+            size = abs(complex(first.real_1_s, first.imag_rad_s))
+            assert maps[0].first_imag_rad_s[i, j] == pytest.approx(first.imag_rad_s, rel=1e-7)
+            assert abs(maps[0].first_real_1_s[i, j] - first.real_1_s) <= STABILITY_TOLERANCE * size
+            assert abs(maps[0].max_real_1_s[i, j] - result.max_real_1_s) <= STABILITY_TOLERANCE * size
     assert np.array_equal(maps[0].lengths_m, np.array(LENGTHS_KM) * 1e3)
     with pytest.raises(ValueError, match="length_m"):
         stability_map([-1.0], [1000.0], jobs=1)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tether_sim.core import Discretization, TetherModel, TetherParameters, solve_equilibrium
-from tether_sim.core.equilibrium import FLOOR_FACTOR, RESIDUAL_TOLERANCE, interpolated_guess, solve_from_coarse
+from tether_sim.core.equilibrium import FLOOR_FACTOR, RESIDUAL_TOLERANCE, interpolated_guess, solve_started_from
 
 from .helpers import model
 
@@ -78,12 +78,12 @@ def test_massless_tether_is_straight():
 
 @pytest.mark.parametrize("stencil", [None, 3])
 def test_a_start_from_a_coarser_grid_finds_the_same_root_sooner(stencil, report):
-    """solve_from_coarse: Newton from the interpolated equilibrium of 3/4 of the nodes reaches the root the
+    """solve_started_from: Newton from the interpolated equilibrium of 3/4 of the nodes reaches the root the
     straight guess reaches, to Newton's tolerance (positions within 1e-8 l0), in fewer iterations."""
     fine = model(Discretization(24, stencil, "chebyshev"))
     coarse = model(Discretization(18, stencil, "chebyshev"))
     cold = solve_equilibrium(fine)
-    warm = solve_from_coarse(fine, coarse, solve_equilibrium(coarse).state)
+    warm = solve_started_from(fine, coarse, solve_equilibrium(coarse).state)
     report(f"L = {stencil}: {cold.iterations} iterations from the straight guess, {warm.iterations} from N = 18; "
            f"positions differ by {np.max(np.abs(warm.state - cold.state)):.1e} l0")  # fmt: skip
     assert warm.residual <= max(RESIDUAL_TOLERANCE, FLOOR_FACTOR * warm.residual_floor)

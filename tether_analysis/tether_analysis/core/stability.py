@@ -23,7 +23,7 @@ import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from tether_sim.core import Equilibrium, TetherModel, solve_equilibrium
-from tether_sim.core.equilibrium import solve_from_coarse
+from tether_sim.core.equilibrium import solve_started_from
 from tether_sim.core.model import SPARSE_FRACTION
 
 from .modes import ModeKind, Plane, classify_mode
@@ -54,6 +54,8 @@ INVERSE_ITERATIONS = 3
 DECOUPLING_TOLERANCE = 1e-13
 
 Method = Literal["dense", "shift-invert"]
+#: A configuration's model and its equilibrium state, as a start for a nearby one (analyse's neighbour).
+Neighbour = tuple[TetherModel, NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,7 @@ def analyse(
     method: Method = "dense",
     shifts: Sequence[float] = (0.0,),
     equilibrium: Equilibrium | None = None,
+    neighbour: Neighbour | None = None,
 ) -> StabilityResult:
     """Equilibrium, linearization and eigenanalysis of one model.
 
@@ -115,15 +118,25 @@ def analyse(
     are few of them.
     method "shift-invert": the `modes` eigenvalues nearest each dimensionless frequency in
     `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only.
+    neighbour: the model and equilibrium state of a nearby configuration (the last point of a sweep);
+    Newton starts from it, interpolated, on the first grid it solves (the straight guess if that fails).
+    The equilibria are the same to Newton's tolerance whatever the start.
     """
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
     coarse_model = coarse_grid(model) if method == "dense" else None
-    coarse_state = None if coarse_model is None else solve_equilibrium(coarse_model).state
+    if coarse_model is None:
+        coarse_state = None
+    elif neighbour is None:
+        coarse_state = solve_equilibrium(coarse_model).state
+    else:
+        coarse_state = solve_started_from(coarse_model, *neighbour).state
     if equilibrium is not None:
         eq = equilibrium
     elif coarse_model is not None:
-        eq = solve_from_coarse(model, coarse_model, coarse_state)
+        eq = solve_started_from(model, coarse_model, coarse_state)
+    elif neighbour is not None:
+        eq = solve_started_from(model, *neighbour)
     else:
         eq = solve_equilibrium(model)
     jac = model.jacobian(eq.state)
@@ -196,10 +209,9 @@ def plane_blocks(model: TetherModel, jac: NDArray[np.float64]) -> list[tuple[Pla
     if not layout.has("z"):
         return [("in", None)]
     inside, outside = layout.in_plane, layout.out_of_plane
-    coupling = max(
-        float(np.max(np.abs(jac[np.ix_(inside, outside)]))), float(np.max(np.abs(jac[np.ix_(outside, inside)])))
-    )
-    if coupling > DECOUPLING_TOLERANCE * float(np.max(np.abs(jac))):
+    magnitude = np.abs(jac)
+    coupling = max(float(np.max(magnitude[inside][:, outside])), float(np.max(magnitude[outside][:, inside])))
+    if coupling > DECOUPLING_TOLERANCE * float(np.max(magnitude)):
         raise ValueError(
             f"linearization: the in-plane and out-of-plane motions are coupled ({coupling:.3g}): the "
             "equilibrium is not in the orbit plane"

@@ -30,7 +30,7 @@ from tether_sim.core import (
 from tether_sim.core.steppers.selection import AUTO, choose_integrator
 
 from .modes import ModeKind
-from .stability import RESOLUTION_RATIO, StabilityResult, analyse
+from .stability import RESOLUTION_RATIO, Neighbour, StabilityResult, analyse
 
 #: Most worker processes a sweep takes: beyond, the number is a mistake, not a machine.
 MAX_JOBS = 1024
@@ -136,24 +136,31 @@ def _stability_record(result: StabilityResult, nodes: int, modes: int) -> Record
     }  # fmt: skip
 
 
-def _analysed(config: RunConfig, modes: int) -> StabilityResult | Record:
-    """The analysis of one configuration, or the failed record saying why there is none."""
+def _analysed(
+    config: RunConfig, modes: int, neighbour: Neighbour | None = None
+) -> tuple[TetherModel, StabilityResult] | Record:
+    """The model and analysis of one configuration, or the failed record saying why there is none."""
     try:
         model = TetherModel(*config.model_key)
         # in 3-D about as many out-of-plane modes as in-plane ones lie below a frequency
-        return analyse(model, modes=modes if config.options.planar else 2 * modes + 2)
+        return model, analyse(model, modes=modes if config.options.planar else 2 * modes + 2, neighbour=neighbour)
     except EquilibriumError as error:
         return _failed(STABILITY_FIELDS, NO_EQUILIBRIUM, f"no equilibrium: {error}", modes)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as error:
         return _failed(STABILITY_FIELDS, NO_EQUILIBRIUM, f"no spectrum: {error}", modes)
 
 
-def stability_point(config: RunConfig, modes: int = 1) -> Record:
-    """Equilibrium (eqs. 19-22), the first `modes` modes and the verdict (eqs. 23-24) of one point."""
-    result = _analysed(config, modes)
-    if isinstance(result, dict):
-        return result
-    return _stability_record(result, config.discretization.nodes, modes)
+def stability_point(
+    config: RunConfig, modes: int = 1, neighbour: Neighbour | None = None
+) -> tuple[Record, Neighbour | None]:
+    """Equilibrium (eqs. 19-22), the first `modes` modes and the verdict (eqs. 23-24) of one point, and
+    the point's model and equilibrium state (None for a failed point), the next point's neighbour:
+    Newton's start (analyse)."""
+    analysed = _analysed(config, modes, neighbour)
+    if isinstance(analysed, dict):
+        return analysed, None
+    model, result = analysed
+    return _stability_record(result, config.discretization.nodes, modes), (model, result.equilibrium.state)
 
 
 def coarse_nodes(nodes: int) -> int:
@@ -179,8 +186,8 @@ def converged_point(config: RunConfig, start_nodes: int, max_nodes: int, modes: 
     def at(nodes: int) -> StabilityResult | Record:
         if nodes not in analyses:
             stencil = None if grid.stencil is None else min(grid.stencil, nodes)
-            analyses[nodes] = _analysed(replace(config, discretization=replace(grid, nodes=nodes, stencil=stencil)),
-                                        modes)  # fmt: skip
+            analysed = _analysed(replace(config, discretization=replace(grid, nodes=nodes, stencil=stencil)), modes)
+            analyses[nodes] = analysed if isinstance(analysed, dict) else analysed[1]
         return analyses[nodes]
 
     nodes = max(start_nodes, MIN_CONVERGED_NODES)

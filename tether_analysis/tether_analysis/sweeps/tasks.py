@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from tether_sim.config import ConfigError, RunConfig
 from tether_sim.core import Discretization, TetherModel, TetherParameters
 
+from ..core.stability import Neighbour
 from ..core.sweep import (
     MODE_FIELDS,
     MONTECARLO_FIELDS,
@@ -154,27 +155,35 @@ def base_config(work: Work) -> RunConfig:
     return _base_config(tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in sorted(work.base.items())))
 
 
-def compute_point(work: Work, base: RunConfig, values: NDArray[np.float64]) -> Record:
-    """One point's record (a refused configuration is a failed point, with its reason)."""
+def compute_point(
+    work: Work, base: RunConfig, values: NDArray[np.float64], neighbour: Neighbour | None = None
+) -> tuple[Record, Neighbour | None]:
+    """One point's record (a refused configuration is a failed point, with its reason), and what the
+    next point of a stability sweep starts its equilibrium from (this point's, None if it has none)."""
     try:
         config = point_config(base, dict(zip(work.names, values, strict=True)))
     except ConfigError as error:
-        return invalid_record(work.kind, error, work.modes)
+        return invalid_record(work.kind, error, work.modes), None
     if work.kind == "stability":
-        return stability_point(config, work.modes)
+        return stability_point(config, work.modes, neighbour)
     if work.kind == "converged":
-        return converged_point(config, config.discretization.nodes, work.max_nodes, work.modes)
+        return converged_point(config, config.discretization.nodes, work.max_nodes, work.modes), None
     if work.kind == "montecarlo":
-        return montecarlo_run(config, work.duration_s, work.sample_s, work.integrator)
+        return montecarlo_run(config, work.duration_s, work.sample_s, work.integrator), None
     raise ValueError(f"kind: unknown '{work.kind}' ({', '.join(KINDS)})")
 
 
 def compute_chunk(work: Work, chunk: Chunk) -> ChunkResult:
-    """Every point of the chunk, in order."""
+    """Every point of the chunk, in order; each stability point's Newton starts from the equilibrium of
+    the point before it in the chunk (a neighbour on the grid), the first from the straight guess, so a
+    chunk's records are the same whichever engine and process compute it."""
     prepare_process()
     base = base_config(work)
     start = time.perf_counter()
-    records = [compute_point(work, base, row) for row in chunk.values]
+    records, neighbour = [], None
+    for row in chunk.values:
+        record, neighbour = compute_point(work, base, row, neighbour)
+        records.append(record)
     result = ChunkResult(chunk.index, chunk.start, compute_s=time.perf_counter() - start)
     for name in work.fields:
         dtype = np.int32 if name in ("stable", "nodes") else np.float64

@@ -116,12 +116,13 @@ def interpolated_guess(model: TetherModel, source: TetherModel, state: NDArray[n
     return guess
 
 
-def solve_from_coarse(model: TetherModel, coarse: TetherModel, coarse_state: NDArray[np.float64]) -> Equilibrium:
-    """solve_equilibrium of `model` started from the equilibrium of a coarser grid (interpolated_guess);
-    from the straight guess if Newton fails from there.  Either start gives the root to Newton's
-    tolerance; from the interpolated one it takes fewer iterations."""
+def solve_started_from(model: TetherModel, source: TetherModel, state: NDArray[np.float64]) -> Equilibrium:
+    """solve_equilibrium of `model` started from another model's equilibrium `state` (a coarser grid's,
+    or a nearby configuration's), interpolated onto its nodes (interpolated_guess); from the straight
+    guess if Newton fails from there.  Either start gives the root to Newton's tolerance; from a close
+    one it takes fewer iterations."""
     try:
-        return solve_equilibrium(model, interpolated_guess(model, coarse, coarse_state))
+        return solve_equilibrium(model, interpolated_guess(model, source, state))
     except EquilibriumError:
         return solve_equilibrium(model)
 

@@ -19,6 +19,8 @@ from numpy.typing import NDArray
 PLANAR_POSITIONS = ("x", "y")
 SPATIAL_POSITIONS = ("x", "y", "z")
 VELOCITY_OF = {"x": "u", "y": "v", "z": "w"}
+PLANAR_VELOCITIES = tuple(VELOCITY_OF[c] for c in PLANAR_POSITIONS)
+SPATIAL_VELOCITIES = tuple(VELOCITY_OF[c] for c in SPATIAL_POSITIONS)
 #: The coordinates in the orbit plane, and out of it (the orbit normal and its rate).
 IN_PLANE = ("x", "y", "u", "v")
 OUT_OF_PLANE = ("z", "w")
@@ -37,7 +39,7 @@ class StateLayout:
 
     @property
     def velocities(self) -> tuple[str, ...]:
-        return tuple(VELOCITY_OF[c] for c in self.positions)
+        return PLANAR_VELOCITIES if self.planar else SPATIAL_VELOCITIES
 
     @property
     def names(self) -> tuple[str, ...]:
