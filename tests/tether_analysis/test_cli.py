@@ -11,6 +11,7 @@ import pytest
 from PIL import Image
 
 from tether_analysis.cli import main as tether_main
+from tether_analysis.core.stability import STABILITY_TOLERANCE
 
 TETHER = str(Path(sys.executable).with_name("tether"))
 
@@ -353,7 +354,9 @@ def test_solar_table_prints_every_case_in_every_atmosphere(capsys):
 
 
 def test_a_map_over_f107_is_the_single_nrlmsis_analyses(capsys, tmp_path):
-    """tether map --f107 A,B with nrlmsis: each point's first in-plane mode is `tether eigen`'s there."""
+    """tether map --f107 A,B with nrlmsis: each point's first in-plane mode is `tether eigen`'s there, to
+    the equilibrium's tolerance (a map point's Newton starts from its neighbour's equilibrium: the real
+    parts agree within the verdict's round-off, STABILITY_TOLERANCE |lambda|)."""
     import xarray as xr
 
     store = tmp_path / "map.zarr"
@@ -368,7 +371,8 @@ def test_a_map_over_f107_is_the_single_nrlmsis_analyses(capsys, tmp_path):
         code, out, err = in_process(capsys, "eigen", *point, "--nodes", "8", "--modes", "4", "--json")
         assert code == 0, err
         first = next(mode for mode in json.loads(out)["modes"] if mode["plane"] == "in")
-        assert real == first["real"], (length, f107)
+        assert abs(real - first["real"]) <= STABILITY_TOLERANCE * abs(complex(first["real"], first["imag"])), (
+            length, f107)  # fmt: skip
     assert len(set(points["first_real_1_s"].values[:2])) == 2  # F10.7 changes the growth rate
 
 
