@@ -198,7 +198,7 @@ class RunConfig:
         reeled form (the consistent reading's weak form, damping)."""
         if self.integrator == "etd2":
             raise ConfigError("reel", "the etd2 integrator freezes the fixed-length equilibrium's Jacobian; "
-                                      "a reeled run needs another (rk4, dopri5, radau)")  # fmt: skip
+                                      "a reeled run needs another (rk4, dopri5, rosw3, radau)")  # fmt: skip
         try:  # the reel's model must exist: the paper's reading or the massless tether, no damping
             TetherModel(self.parameters, self.discretization, self.options, reel=law)
         except ValueError as error:

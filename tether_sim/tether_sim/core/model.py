@@ -628,6 +628,20 @@ class TetherModel:
         group share a row (greedy colouring of the sparsity pattern, found once per model at a
         generic state), and one complex evaluation per group recovers them all.
         """
+        pattern = self.jacobian_pattern()
+        if pattern is None:
+            return self._dense_jacobian(state)
+        rows, cols, colour, count = pattern
+        seeds = np.zeros((self.state_size, count))
+        seeds[np.arange(self.state_size), colour] = 1.0
+        compressed = np.imag(self.rhs(0.0, np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds))
+        jac = np.zeros((self.state_size, self.state_size))
+        jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
+        return jac
+
+    def jacobian_pattern(self) -> tuple[Array, Array, Array, int] | None:
+        """(rows, cols, colour of each column, number of colours) of the Jacobian's non-zeros, the column
+        colouring `jacobian` evaluates it by; None where it is dense (global stencils)."""
         if self._colouring is None:
             key = self._sparsity_key()
             with _COLOURINGS_LOCK:
@@ -639,15 +653,7 @@ class TetherModel:
                         _COLOURINGS.pop(next(iter(_COLOURINGS)))
                     _COLOURINGS[key] = colouring
             self._colouring = colouring
-        if self._colouring is False:
-            return self._dense_jacobian(state)
-        rows, cols, colour, count = self._colouring
-        seeds = np.zeros((self.state_size, count))
-        seeds[np.arange(self.state_size), colour] = 1.0
-        compressed = np.imag(self.rhs(0.0, np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds))
-        jac = np.zeros((self.state_size, self.state_size))
-        jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
-        return jac
+        return None if self._colouring is False else self._colouring
 
     def _sparsity_key(self) -> tuple:
         """What the Jacobian's sparsity pattern depends on: the grid and which terms are present."""

@@ -11,11 +11,12 @@ from .base import FixedStepStepper, IntegrationError, Stepper
 from .dormand_prince import DormandPrince45
 from .exponential import DEFAULT_STEPS_PER_ORBIT, ExponentialEquilibrium
 from .rational_runge_kutta import RationalRungeKutta
+from .rosenbrock_w import RosenbrockW, factoring_order
 from .runge_kutta4 import RK4_IMAGINARY_LIMIT, RungeKutta4
 from .scipy_solver import SCIPY_METHODS, ScipyStepper
 
 FIXED_STEP = {"rational_rk": RationalRungeKutta, "rk4": RungeKutta4}
-INTEGRATORS = (*FIXED_STEP, DormandPrince45.name, *SCIPY_METHODS, ExponentialEquilibrium.name)
+INTEGRATORS = (*FIXED_STEP, DormandPrince45.name, RosenbrockW.name, *SCIPY_METHODS, ExponentialEquilibrium.name)
 
 
 def spectral_radius(model: TetherModel, state: NDArray[np.float64]) -> float:
@@ -51,7 +52,7 @@ def make_stepper(
     """
     if integrator == ExponentialEquilibrium.name and model.reel is not None:
         raise ValueError("integrator: etd2 freezes the Jacobian of the fixed-length equilibrium; a reeled run "
-                         "needs another one (dopri5, rk4, radau)")  # fmt: skip
+                         "needs another one (dopri5, rk4, rosw3, radau)")  # fmt: skip
     radius = spectral_radius(model, y0) if integrator in FIXED_STEP and (guarded or step_size is None) else None
     if integrator == ExponentialEquilibrium.name:
         stepper = _exponential(model, y0, t0, step_size, reference)
@@ -97,6 +98,12 @@ def _stepper(
         return method(model.rhs, t0, y0, h)
     if integrator == DormandPrince45.name:
         return DormandPrince45(model.rhs, t0, y0, rtol=rtol, atol=atol, kernel=model.compiled_rhs)
+    if integrator == RosenbrockW.name:
+        layout = model.layout
+        ordering = factoring_order(layout.nodes, len(layout.names), model.state_size)
+        return RosenbrockW(model.rhs, t0, y0, rtol=rtol, atol=atol, kernel=model.compiled_rhs,
+                           pattern=model.jacobian_pattern(), ordering=ordering,
+                           border=model.state_size - layout.size)  # fmt: skip
     if integrator in SCIPY_METHODS:
         return ScipyStepper(
             integrator, model.rhs, t0, y0, rtol=rtol, atol=atol, jacobian=lambda t, y: model.jacobian(y)
@@ -112,6 +119,7 @@ __all__ = [
     "FixedStepStepper",
     "IntegrationError",
     "RationalRungeKutta",
+    "RosenbrockW",
     "RungeKutta4",
     "ScipyStepper",
     "Stepper",
