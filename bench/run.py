@@ -24,8 +24,10 @@ with the machine's load as the two sides' separate minima do.
 
 The reel rows ("deploy_") time one orbit of a deployment from 1 km to 20 km (exponential, l-dot/l = ln 20 per orbit,
 the paper's altitude and subsatellite, full aerodynamics, planar) at N = 40 (L = 3 uniform) on the compiled reeled
-kernel with each stepper that takes reeled runs, the fastest under `deploy_orbit_n40_s`, and the numpy/kernel ratio
-of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
+kernel with each stepper that takes reeled runs, their tip and length errors against dopri5 at rtol 1e-11 beside
+them (`deploy_orbit_n40_<integrator>_tip_error_m`, `_length_error_m`), the fastest of the rows within 0.5 m of it
+under `deploy_orbit_n40_s`, and the numpy/kernel ratio of the same dopri5 steps (`deploy_kernel_speedup`, over the
+deployment's first 1/50 orbit).
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
 one map on a LocalCluster of one worker and of two (the speed-up, the scheduler's overhead per point:
@@ -710,8 +712,15 @@ def three_dimensional(out: dict, log: Callable[[str], None]) -> None:
 
 #: The steppers that take reeled runs (etd2 freezes the fixed-length Jacobian) and their settings for the deployment:
 #: rk4 at its stable step at the start (the shortest length, where the step is smallest), dopri5 at its defaults,
-#: Radau at rtol 1e-6 (its steps are set by accuracy, not stability).
-DEPLOY_STEPPERS = (("rk4", {}), ("dopri5", {}), ("radau", {"rtol": 1e-6, "atol": 1e-9}))
+#: Radau at rtol 1e-6 (its steps are set by accuracy, not stability), rosw3 (Rosenbrock-W) at rtol 1e-4, the
+#: tolerance of its accuracy contract on this run (steppers.rosenbrock_w).
+DEPLOY_STEPPERS = (("rk4", {}), ("dopri5", {}), ("radau", {"rtol": 1e-6, "atol": 1e-9}),
+                   ("rosw3", {"rtol": 1e-4, "atol": 1e-7}))  # fmt: skip
+#: The reference of the deployment rows' errors: dopri5 at rtol 1e-11 (atol 1e-13).
+DEPLOY_REFERENCE_RTOL = 1e-11
+#: A row counts for deploy_orbit_n40_s only when its tip position and its length after the orbit are both within
+#: this of the reference (m; 5e-4 l0 at l0 = 1 km, rosw3's contract, 2.5e-5 of the 20 km deployed).
+DEPLOY_TOLERANCE_M = 0.5
 #: The deployment's start and end lengths (m), reached in one orbit by l-dot / l = ln(end / start) / period.
 DEPLOY_LENGTHS_M = (1000.0, 20000.0)
 #: The share of the orbit over which the numpy and the compiled right-hand side run the same dopri5 steps.
@@ -729,20 +738,28 @@ def deployment(out: dict, log: Callable[[str], None]) -> None:
     model = TetherModel(parameters, grid, PLANAR, reel=law)
     numpy_model = TetherModel(parameters, grid, PLANAR, reel=law, backend="numpy")
     y0 = model.reeled_start(solve_equilibrium(fixed).state)
-    make_stepper("dopri5", model, y0).advance_to(1e-3)  # compiled loops loaded
-    make_stepper("rk4", model, y0).advance_to(1e-3)
+    for name in ("dopri5", "rk4", "rosw3"):  # compiled loops loaded
+        make_stepper(name, model, y0).advance_to(1e-3)
+    reference = make_stepper("dopri5", model, y0, rtol=DEPLOY_REFERENCE_RTOL, atol=1e-2 * DEPLOY_REFERENCE_RTOL)
+    exact = reference.advance_to(ORBIT)
     rows, velocity = {}, parameters.orbit_rate_rad_s * start_m
     for name, settings in DEPLOY_STEPPERS:
         stepper = make_stepper(name, model, y0, **settings)
         wall, y = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
         pitch = math.degrees(math.atan2(y[model.layout.tip("y")], y[model.layout.tip("x")]))
-        rows[name] = (wall, y[-2] * start_m, pitch)
+        tip_error = float(np.abs(tip_m(model, y) - tip_m(model, exact)).max())
+        length_error = abs(y[-2] - exact[-2]) * start_m
+        rows[name] = (wall, y[-2] * start_m, pitch, max(tip_error, length_error) <= DEPLOY_TOLERANCE_M)
         out[f"deploy_orbit_n40_{name}_s"] = wall
         out[f"deploy_orbit_n40_{name}_steps"] = stepper.nsteps
+        out[f"deploy_orbit_n40_{name}_tip_error_m"] = tip_error
+        out[f"deploy_orbit_n40_{name}_length_error_m"] = length_error
         jacobians = f", {stepper.njev} Jacobians" if hasattr(stepper, "njev") else ""
-        log(f"  {name:<7} {wall:7.2f} s, {stepper.nsteps} steps ({stepper.nfev} evaluations{jacobians}): length "
-            f"{y[-2] * start_m:.1f} m, rate {y[-1] * velocity:.3f} m/s, pitch {pitch:.2f} deg")  # fmt: skip
-    best = min(rows, key=lambda name: rows[name][0])
+        log(f"  {name:<7} {wall:7.3f} s, {stepper.nsteps} steps ({stepper.nfev} evaluations{jacobians}): length "
+            f"{y[-2] * start_m:.1f} m, rate {y[-1] * velocity:.3f} m/s, pitch {pitch:.2f} deg; against dopri5 at "
+            f"rtol {DEPLOY_REFERENCE_RTOL:g}: tip {tip_error:.3g} m, length {length_error:.3g} m"
+            f"{'' if rows[name][3] else f' (beyond {DEPLOY_TOLERANCE_M:g} m: not counted)'}")  # fmt: skip
+    best = min((name for name in rows if rows[name][3]), key=lambda name: rows[name][0])
     steady = 0.5 * math.degrees(math.asin(-4 * law.exponential_per_s / (3 * parameters.orbit_rate_rad_s)))
     out.update(deploy_orbit_n40_s=rows[best][0], deploy_orbit_n40_integrator=best, deploy_final_length_m=rows[best][1],
                deploy_final_pitch_deg=rows[best][2], deploy_steady_pitch_deg=steady)  # fmt: skip

@@ -39,7 +39,7 @@ for planar in (True, False):
     state = solve_equilibrium(model).state
     reeled = TetherModel(discretization=Discretization(8), options=ModelOptions(planar=planar),
                          reel=ReelLaw("rate", rate_m_s=1.0))
-    for integrator in ("rk4", "dopri5"):
+    for integrator in ("rk4", "dopri5", "rosw3"):
         make_stepper(integrator, model, state).advance_to(0.01)
         make_stepper(integrator, reeled, reeled.reeled_start(state)).advance_to(0.01)
 ' || echo "setup: the compiled kernels were not warmed up (they compile on first use)" >&2

@@ -159,8 +159,9 @@ def test_compiled_dopri5_attempt_on_a_reeled_state() -> None:
 
 def test_a_new_process_loads_the_compiled_loops_from_the_cache() -> None:
     """What setup.sh warms is what a first run uses: a second process running the fixed and the reeled model
-    with rk4 and dopri5 loads every kernel and loop from numba's cache and compiles none (a loop written as a
-    closure was keyed on its cells, new in every process, and compiled again in each: 3 s at a first dopri5)."""
+    with rk4, dopri5 and rosw3 loads every kernel and loop from numba's cache and compiles none (a loop written
+    as a closure was keyed on its cells, new in every process, and compiled again in each: 3 s at a first
+    dopri5)."""
     import os
     import subprocess
     import sys
@@ -171,7 +172,7 @@ options = ModelOptions(planar=True)
 fixed = TetherModel(discretization=Discretization(8), options=options)
 reeled = TetherModel(discretization=Discretization(8), options=options, reel=ReelLaw("rate", rate_m_s=1.0))
 state = solve_equilibrium(fixed).state
-for integrator in ("rk4", "dopri5"):
+for integrator in ("rk4", "dopri5", "rosw3"):
     make_stepper(integrator, fixed, state).advance_to(0.01)
     make_stepper(integrator, reeled, reeled.reeled_start(state)).advance_to(0.01)
 """

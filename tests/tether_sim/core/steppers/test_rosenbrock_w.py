@@ -143,6 +143,22 @@ def test_deployment_against_dop853(planar: bool, rtol: float, tolerance: float, 
     assert tip_error < tolerance and length_error < tolerance
 
 
+def test_the_bench_deployment_against_dopri5(report) -> None:
+    """The accuracy contract on the bench's run: one orbit of the N = 40 deployment at rtol 1e-4, atol 1e-7,
+    tip and length within 5e-4 l0 of dopri5 at rtol 1e-11."""
+    model, y0 = deployment(40)
+    stepper = make_stepper("rosw3", model, y0, rtol=1e-4, atol=1e-7)
+    y = stepper.advance_to(ORBIT)
+    exact = make_stepper("dopri5", model, y0, rtol=1e-11, atol=1e-13).advance_to(ORBIT)
+    tip_error, length_error = np.abs(tip(model, y) - tip(model, exact)).max(), abs(y[-2] - exact[-2])
+    report(
+        f"rosw3 deployment 1 -> 20 km, N = 40, rtol 1e-4: {stepper.nsteps} steps, {stepper.njev} Jacobians, "
+        f"{stepper.nlu} factorizations; tip error {tip_error:.2e} l0, length error {length_error:.2e} l0"
+    )
+    assert exact[-2] == pytest.approx(20.0, rel=1e-4)
+    assert tip_error < 5e-4 and length_error < 5e-4
+
+
 @pytest.mark.parametrize(("rtol", "tolerance"), [(1e-6, 1e-6), (1e-8, 1e-8)])
 def test_fixed_length_orbit_against_dop853(rtol: float, tolerance: float, report) -> None:
     """One orbit of the 80 km case (N = 12, L = 3 uniform, full aerodynamics, tip kick 0.1 m/s) against DOP853."""

@@ -28,11 +28,14 @@ With the model's compiled right-hand side the steps, the Jacobian refreshes and 
 in one compiled loop; the numpy loop (the same code over numpy's right-hand side and scipy's dense LU)
 is the reference the tests hold it equal to.
 
-Accuracy contract (tests/tether_sim/core/steppers/test_rosenbrock_w.py, bench/run.py), against DOP853 at
-rtol 1e-11 on the compiled right-hand side: on the deployment 1 -> 20 km in one orbit (exponential,
-N = 40, L = 3 uniform, planar, full aerodynamics) at rtol 1e-6, atol 1e-9 the tip and the length within
-1e-4 l0 (measured below); the same deployment at N = 12 over a tenth of an orbit, and one orbit of the
-80 km fixed-length case (N = 12, L = 3, tip kick 0.1 m/s), within 1e-6 l0 at rtol 1e-8 (the tests).
+Accuracy contract (tests/tether_sim/core/steppers/test_rosenbrock_w.py, bench/run.py), against a reference at
+rtol 1e-11 (dopri5 or DOP853): on the deployment 1 -> 20 km in one orbit (exponential, N = 40, L = 3 uniform,
+planar, full aerodynamics, l0 = 1 km) at rtol 1e-4, atol 1e-7 the tip and the length within 5e-4 l0 (measured
+over rtol 7e-5 to 1.4e-4: tip 1.3e-5 to 1.5e-4 l0, length 1.7e-5 to 6.7e-5 l0, in 650-870 steps); at rtol 1e-5,
+1.3e-5 and 7.9e-7 l0.  A tenth of the same deployment at N = 12, planar and 3-D, within 1e-6 l0 at rtol 1e-6
+(1.1e-8 and 1.3e-8 measured) and 1e-8 l0 at rtol 1e-8 (4.3e-11); one orbit of the 80 km fixed-length case
+(N = 12, L = 3 uniform, full aerodynamics, tip kick 0.1 m/s) within 1e-6 l0 at rtol 1e-6 (3.5e-10) and 1e-8 l0
+at rtol 1e-8 (9.4e-12).  The error is not smooth in rtol (the step sequence changes), hence the margins.
 """
 
 from __future__ import annotations
@@ -79,9 +82,9 @@ REJECTION_EXPONENT = -1.0 / 3.0
 #: err_old before the first step.
 INITIAL_ERROR = 1e-4
 #: W is factored again when the step leaves [h_W / STEP_BAND, h_W * STEP_BAND] of the step it was formed at.
-STEP_BAND = 1.5
+STEP_BAND = 1.2
 #: J is formed again after this many accepted steps (and after every rejected step).
-JACOBIAN_AGE = 20
+JACOBIAN_AGE = 10
 #: Relative increment of the forward differences (the square root of the float resolution), on max(|y_j|, 1).
 DIFFERENCE_STEP = 1.4901161193847656e-08
 MIN_STEP_ULPS = 10.0
