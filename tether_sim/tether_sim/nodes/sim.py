@@ -103,8 +103,8 @@ DESCRIPTIONS: dict[str, str] = {
     "ap": "nrlmsis: daily Ap, 0 to 400",
     "time_utc": "nrlmsis: date and time of the profile, ISO 8601 UTC",
     "longitude_deg": "nrlmsis: longitude of the profile on the equator [deg], -180 to 180",
-    "integrator": "time stepper: rational_rk, rk4, dopri5, radau, bdf, rk45, dop853, etd2 (with Kelvin-Voigt damping "
-    "above about 20 kg/s at N = 20 take radau: the damped modes make rk4's stable step tiny)",
+    "integrator": "time stepper: rational_rk, rk4, dopri5, rosw3, radau, bdf, rk45, dop853, etd2 (with Kelvin-Voigt "
+    "damping above about 20 kg/s at N = 20 take radau: the damped modes make rk4's stable step tiny)",
     "rate_factor": "simulated seconds per wall second (0: as fast as possible)",
     "publish_rate_hz": "state, markers and wrench publication rate [Hz]",
     "tip_velocity_m_s": "initial velocity kick of the subsatellite [x, y] or [x, y, z] (z: orbit normal) [m/s]",
