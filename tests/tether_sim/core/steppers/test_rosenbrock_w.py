@@ -112,6 +112,28 @@ def test_banded_bordered_solve_equals_the_dense_one(planar: bool) -> None:
         np.testing.assert_allclose(x, np.linalg.solve(w, b), rtol=0, atol=1e-6 * np.abs(x).max())
 
 
+def test_compiled_attempt_equals_the_numpy_step() -> None:
+    """One attempted step on a reeled state from the same Jacobian: the compiled attempt (kernel, banded LU with the
+    border) against the numpy one (numpy's right-hand side, scipy's dense LU): the new state and the error norm."""
+    compiled, y0 = deployment(20)
+    reference, _ = deployment(20, backend="numpy")
+    stepper = make_stepper("rosw3", compiled, y0, guarded=False)
+    y = make_stepper("dopri5", compiled, y0, guarded=False).advance_to(0.05)
+    order, size, kl, ku = stepper.ordering, stepper._size, stepper._kl, stepper._ku
+    jac = reference.jacobian(y)[np.ix_(order, order)]
+    n, h = y.size, 2e-3
+    banded = (np.zeros((n, n)), np.zeros(n, dtype=np.int64), np.zeros_like(stepper._packed))
+    dense = (np.zeros((n, n)), np.zeros(n, dtype=np.int64), None)
+    assert rosenbrock_w._factor(jac, h * rosenbrock_w.GAMMA, *banded, size, kl, ku)
+    assert rosenbrock_w._factor_dense(jac, h * rosenbrock_w.GAMMA, *dense, size, kl, ku)
+    f = reference.rhs(0.0, y)
+    fast = rosenbrock_w._attempt(compiled.compiled_rhs.data, y, f, h, *banded, order, size, kl, ku, 1e-6, 1e-9)
+    slow = rosenbrock_w._attempt_numpy(lambda s: reference.rhs(0.0, s), y, f, h, *dense, order, size, kl, ku,
+                                       1e-6, 1e-9)  # fmt: skip
+    np.testing.assert_allclose(fast[0], slow[0], rtol=0, atol=1e-12 * np.abs(y).max())
+    assert fast[1] == pytest.approx(slow[1], rel=1e-6) and fast[1] > 0.0
+
+
 def test_compiled_loop_follows_numpy(report) -> None:
     """The compiled loop (banded LU, compiled kernel) against the numpy loop (scipy's dense LU, numpy's right-hand
     side) over a tenth of the N = 12 deployment: the same steps to 2 % (1.1 % measured), tip and length to 1e-8 l0
