@@ -26,8 +26,8 @@ The reel rows ("deploy_") time one orbit of a deployment from 1 km to 20 km (exp
 the paper's altitude and subsatellite, full aerodynamics, planar) at N = 40 (L = 3 uniform) on the compiled reeled
 kernel with each stepper that takes reeled runs, their tip and length errors against dopri5 at rtol 1e-11 beside
 them (`deploy_orbit_n40_<integrator>_tip_error_m`, `_length_error_m`), the fastest of the rows within 0.5 m of it
-under `deploy_orbit_n40_s`, and the numpy/kernel ratio of the same dopri5 steps (`deploy_kernel_speedup`, over the
-deployment's first 1/50 orbit).
+under `deploy_orbit_n40_s` (rows under 1 s timed three times, the shortest counting), and the numpy/kernel ratio
+of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
 one map on a LocalCluster of one worker and of two (the speed-up, the scheduler's overhead per point:
@@ -716,6 +716,8 @@ def three_dimensional(out: dict, log: Callable[[str], None]) -> None:
 #: tolerance of its accuracy contract on this run (steppers.rosenbrock_w).
 DEPLOY_STEPPERS = (("rk4", {}), ("dopri5", {}), ("radau", {"rtol": 1e-6, "atol": 1e-9}),
                    ("rosw3", {"rtol": 1e-4, "atol": 1e-7}))  # fmt: skip
+#: A deployment row faster than this (s) is timed REPEATS times, the shortest counting (the slow rows run once).
+DEPLOY_REPEAT_BELOW_S = 1.0
 #: The reference of the deployment rows' errors: dopri5 at rtol 1e-11 (atol 1e-13).
 DEPLOY_REFERENCE_RTOL = 1e-11
 #: A row counts for deploy_orbit_n40_s only when its tip position and its length after the orbit are both within
@@ -744,8 +746,12 @@ def deployment(out: dict, log: Callable[[str], None]) -> None:
     exact = reference.advance_to(ORBIT)
     rows, velocity = {}, parameters.orbit_rate_rad_s * start_m
     for name, settings in DEPLOY_STEPPERS:
-        stepper = make_stepper(name, model, y0, **settings)
-        wall, y = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
+        walls = []
+        while not walls or (min(walls) < DEPLOY_REPEAT_BELOW_S and len(walls) < REPEATS):
+            stepper = make_stepper(name, model, y0, **settings)
+            wall, y = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
+            walls.append(wall)
+        wall = min(walls)
         pitch = math.degrees(math.atan2(y[model.layout.tip("y")], y[model.layout.tip("x")]))
         tip_error = float(np.abs(tip_m(model, y) - tip_m(model, exact)).max())
         length_error = abs(y[-2] - exact[-2]) * start_m
@@ -770,7 +776,7 @@ def deployment(out: dict, log: Callable[[str], None]) -> None:
     )
     ratio.store(out, "deploy_kernel_speedup")
     log(f"one orbit ({parameters.orbit_period_s:.0f} s) of a deployment {start_m / 1e3:g} -> {end_m / 1e3:g} km "
-        f"(l-dot/l = {law.exponential_per_s:.3e} 1/s), N = 40, L = 3 uniform, planar: {best} {rows[best][0]:.2f} s "
+        f"(l-dot/l = {law.exponential_per_s:.3e} 1/s), N = 40, L = 3 uniform, planar: {best} {rows[best][0]:.3f} s "
         f"(closed-form steady pitch {steady:.2f} deg); numpy right-hand side against the kernel over "
         f"1/{ORBIT / DEPLOY_RATIO_SPAN:.0f} orbit of dopri5 steps: x{ratio.text()}")  # fmt: skip
 

@@ -31,11 +31,15 @@ is the reference the tests hold it equal to.
 Accuracy contract (tests/tether_sim/core/steppers/test_rosenbrock_w.py, bench/run.py), against a reference at
 rtol 1e-11 (dopri5 or DOP853): on the deployment 1 -> 20 km in one orbit (exponential, N = 40, L = 3 uniform,
 planar, full aerodynamics, l0 = 1 km) at rtol 1e-4, atol 1e-7 the tip and the length within 5e-4 l0 (measured
-over rtol 7e-5 to 1.4e-4: tip 1.3e-5 to 1.5e-4 l0, length 1.7e-5 to 6.7e-5 l0, in 650-870 steps); at rtol 1e-5,
-1.3e-5 and 7.9e-7 l0.  A tenth of the same deployment at N = 12, planar and 3-D, within 1e-6 l0 at rtol 1e-6
-(1.1e-8 and 1.3e-8 measured) and 1e-8 l0 at rtol 1e-8 (4.3e-11); one orbit of the 80 km fixed-length case
-(N = 12, L = 3 uniform, full aerodynamics, tip kick 0.1 m/s) within 1e-6 l0 at rtol 1e-6 (3.5e-10) and 1e-8 l0
-at rtol 1e-8 (9.4e-12).  The error is not smooth in rtol (the step sequence changes), hence the margins.
+over rtol 7e-5 to 1.4e-4: tip 1.1e-5 to 8.3e-5 l0, length 2.2e-5 to 4.8e-5 l0, in 660-850 steps); at rtol 1e-5,
+1.3e-5 and 9.2e-7 l0.  The error is not smooth in rtol, nor in round-off: the step sequence changes (a change of
+the solve's summation order alone moved the tip error at rtol 1e-4 from 1.5e-4 to 4.4e-5 l0), hence the margin.
+A tenth of the same deployment at N = 12, planar and 3-D, within 1e-6 l0 at rtol 1e-6 (1.5e-8 and 1.9e-8
+measured) and 1e-8 l0 at rtol 1e-8 (4.4e-11); one orbit of the 80 km fixed-length case (N = 12, L = 3 uniform,
+full aerodynamics, tip kick 0.1 m/s) within 1e-6 l0 at rtol 1e-6 (3.5e-10) and 1e-8 l0 at rtol 1e-8 (8.9e-12).
+On global stencils W is dense (the same LU with a full band): one orbit of the default grid (N = 20 Chebyshev,
+3-D, 80 km, 0.1 m/s kick) at rtol 1e-6, atol 1e-9 took 2.9e4 steps and 3.7 s, tip 3.2e-10 l0 from dopri5 at
+rtol 1e-11 (radau at the same tolerances: 1.5e4 steps, 9.7 s, 2.6e-12 l0).
 """
 
 from __future__ import annotations
@@ -177,20 +181,27 @@ def _factor_bordered(jac, h_gamma, lu, piv, packed, size, kl, ku):
 
 
 def _packed_solve(packed, piv, size, kl, ku, b):
-    """Solve with the tether block's packed factors, b[:size] in place."""
+    """Solve with the tether block's packed factors, b[:size] in place (U's rows summed in two halves, two
+    independent chains of additions: a fifth faster measured)."""
     for k in range(size):
         p = piv[k]
         if p != k:
             b[k], b[p] = b[p], b[k]
         bk = b[k]
-        if bk != 0.0:
-            for i in range(min(kl, size - 1 - k)):
-                b[k + 1 + i] -= packed[k, i] * bk
-    for k in range(size - 1, -1, -1):  # by columns of U: independent updates, no chain of dependent sums
-        bk = b[k] * packed[k, kl]
-        b[k] = bk
-        for i in range(max(0, k - kl - ku), k):
-            b[i] -= packed[i, kl + k - i] * bk
+        row = packed[k]
+        for i in range(min(kl, size - 1 - k)):
+            b[k + 1 + i] -= row[i] * bk
+    for k in range(size - 1, -1, -1):
+        row = packed[k]
+        stop = min(kl + ku, size - 1 - k)
+        even = 0.0
+        odd = 0.0
+        for j in range(0, stop - 1, 2):
+            even += row[kl + 1 + j] * b[k + 1 + j]
+            odd += row[kl + 2 + j] * b[k + 2 + j]
+        if stop % 2:
+            even += row[kl + stop] * b[k + stop]
+        b[k] = (b[k] - even - odd) * row[kl]
 
 
 def _solve_bordered(lu, piv, packed, size, kl, ku, b):
