@@ -1,7 +1,7 @@
 """A linearly implicit Rosenbrock-W method of order 3(2) with error control, for stiff runs.
 
 ROS34PW2 of Rang & Angermann (BIT Numer. Math. 45, 2005, "New Rosenbrock W-methods of order 3 for
-partial differential algebraic equations of index 1", Table 4.4): four stages, stiffly accurate and
+partial differential algebraic equations of index 1"): four stages, stiffly accurate and
 L-stable, order 3 with an embedded solution of order 2, both W-methods, i.e. they keep their order with
 any matrix A in place of the Jacobian.  In the transformed form of Hairer & Wanner (Solving ODEs II,
 IV.7, eq. 7.25) with W = I - h gamma A, each stage solves
@@ -11,19 +11,21 @@ IV.7, eq. 7.25) with W = I - h gamma A, each stage solves
 so one step costs four right-hand sides and four solves with one matrix.  Because order does not depend
 on A, the stepper keeps W (its LU) over many steps: a W formed at step h_W serves a step h as
 A = (h_W / h) J, so W is factored again only when h leaves [h_W / STEP_BAND, h_W STEP_BAND], and J itself
-is refreshed after JACOBIAN_AGE accepted steps or after a rejected step.  J is formed by forward
+is refreshed after JACOBIAN_AGE accepted steps or after a rejected step (unless it was formed at that step's
+start).  J is formed by forward
 differences over the model's column colouring (`TetherModel.jacobian_pattern`), one evaluation a colour:
 a W-method needs no exact Jacobian, and the compiled kernel makes the refresh cost a few dozen
 evaluations.
 
 W is factored in the order of `ordering`: the model's coordinates interleaved node by node, so that a
-local stencil makes W banded (planar N = 40, L = 3: 11 sub- and super-diagonals), and a banded LU with
+local stencil makes W banded (planar N = 40, L = 3: 11 sub- and 7 super-diagonals), and a banded LU with
 partial pivoting (LINPACK's layout, in a dense array) factors it; global stencils give a full band, the
 same code.  The reel's two states (lambda, lambda-dot) couple to every node through the transport and
 sit last as a border: the tether block B is factored, the border eliminated through its 2 x 2 Schur
 complement, so W is exact (nothing is dropped).  Error norm, tolerances and the step-size rule are those
 of `dormand_prince` (the root-mean-square of the embedded difference over atol + rtol max(|y|, |y_new|),
-safety 0.9, factor in [0.2, 5], no growth after a rejection) with the exponent 1/3 of the embedded order.
+safety 0.9, factor in [0.2, 5], no growth after a rejection, Lund's stabilization) with the exponents of the
+embedded order 2.
 With the model's compiled right-hand side the steps, the Jacobian refreshes and the factorizations run
 in one compiled loop; the numpy loop (the same code over numpy's right-hand side and scipy's dense LU)
 is the reference the tests hold it equal to.
@@ -79,15 +81,20 @@ TM = B @ _GAMMA_INVERSE
 TE = (B - B_EMBEDDED) @ _GAMMA_INVERSE
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 5.0
 #: The step-size control's exponents: Lund's stabilization as in `dormand_prince`, SAFETY err^-(1/3 - 0.75 BETA)
-#: err_old^BETA for the embedded order 2.
+#: err_old^BETA for the embedded order 2.  On the N = 40 deployment at rtol 1e-4 it cut the rejected steps from
+#: 229 of 851 attempts (BETA = 0) and 207 of 863 (0.04) to 138 of 883 (0.08), at equal cost.
 BETA = 0.08
 ERROR_EXPONENT = -(1.0 / 3.0 - 0.75 * BETA)
 REJECTION_EXPONENT = -1.0 / 3.0
 #: err_old before the first step.
 INITIAL_ERROR = 1e-4
 #: W is factored again when the step leaves [h_W / STEP_BAND, h_W * STEP_BAND] of the step it was formed at.
+#: J is formed again after JACOBIAN_AGE accepted steps (and after a rejected one).  The further A is from J, the
+#: larger the error (W-methods keep the order, not the error constant): on the N = 40 deployment at rtol 1e-5
+#: (BETA = 0), a fresh J every step took 1412 steps (235 rejected), JACOBIAN_AGE 10 with STEP_BAND 1.2 1647
+#: (473), 20 with 1.5 1785 (541), and J kept over rejections, 50 with 1.5, 3056 (1168); 5 with 1.2 saved 1 % of
+#: the steps and cost more Jacobians.
 STEP_BAND = 1.2
-#: J is formed again after this many accepted steps (and after every rejected step).
 JACOBIAN_AGE = 10
 #: Relative increment of the forward differences (the square root of the float resolution), on max(|y_j|, 1).
 DIFFERENCE_STEP = 1.4901161193847656e-08
