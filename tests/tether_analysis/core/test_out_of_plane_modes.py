@@ -37,6 +37,20 @@ def test_modes_of_both_planes_the_in_plane_ones_those_of_the_planar_model():
     assert result.first("pendular", "out") is outside[0]
 
 
+@pytest.mark.parametrize("plane", ["in", "out"])
+def test_the_modes_of_one_plane_with_the_verdict_of_both(plane):
+    """analyse(plane=...): the lowest modes of that plane, as the full analysis lists them, and the
+    verdict and largest growth rate over both blocks (with drag, the paper's case)."""
+    spatial, _ = pair()
+    everything = analyse(spatial, modes=16)
+    only = analyse(spatial, modes=3, plane=plane)
+    mine = [m for m in everything.modes if m.plane == plane][:3]
+    assert [m.plane for m in only.modes] == [plane] * 3
+    assert [m.eigenvalue for m in only.modes] == [m.eigenvalue for m in mine]
+    assert [m.kind for m in only.modes] == [m.kind for m in mine]
+    assert (only.stable, only.max_real_1_s) == (everything.stable, everything.max_real_1_s)
+
+
 def test_drag_damps_every_out_of_plane_mode(report):
     """With drag (80 km / 1000 kg, no tether damping) every resolved out-of-plane mode decays; the rigid
     rotation keeps its frequency 2 omega to O((n / omega)^2) = 1e-7."""

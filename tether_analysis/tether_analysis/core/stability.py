@@ -110,6 +110,7 @@ def analyse(
     shifts: Sequence[float] = (0.0,),
     equilibrium: Equilibrium | None = None,
     neighbour: Neighbour | None = None,
+    plane: Plane | None = None,
 ) -> StabilityResult:
     """Equilibrium, linearization and eigenanalysis of one model.
 
@@ -121,6 +122,7 @@ def analyse(
     neighbour: the model and equilibrium state of a nearby configuration (the last point of a sweep);
     Newton starts from it, interpolated, on the first grid it solves (the straight guess if that fails).
     The equilibria are the same to Newton's tolerance whatever the start.
+    plane: return the modes of this plane only ("in" or "out"; the verdict covers every block).
     """
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
@@ -143,7 +145,7 @@ def analyse(
     blocks = plane_blocks(model, jac)
     coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
     found = []  # per block: (plane, indices, block matrix, values, vectors or None, resolved)
-    for plane, index in blocks:
+    for block_plane, index in blocks:
         block = jac if index is None else jac[np.ix_(index, index)]
         vectors: NDArray[np.complex128] | None = None
         if method == "dense":
@@ -152,11 +154,11 @@ def analyse(
                 values = scipy.linalg.eigvals(block)
             else:
                 values, vectors = scipy.linalg.eig(block)
-            resolved = _resolved(values, None if coarse is None else coarse[plane])
+            resolved = _resolved(values, None if coarse is None else coarse[block_plane])
         else:
             values, vectors = _shift_invert(block, modes or 5, shifts)
             resolved = np.ones(values.size, dtype=bool)  # the modes nearest the shifts: the low, resolved ones
-        found.append((plane, index, block, values, vectors, resolved))
+        found.append((block_plane, index, block, values, vectors, resolved))
     values = np.concatenate([f[3] for f in found])
     resolved = np.concatenate([f[5] for f in found])
     source = np.concatenate([np.full(f[3].size, k) for k, f in enumerate(found)])  # the block of each value
@@ -171,6 +173,8 @@ def analyse(
     real_axis = values.imag[upper] <= STABILITY_TOLERANCE * scale
     rank = np.where(real_axis, np.abs(values.real[upper]), values.imag[upper])
     order = upper[np.lexsort((values.real[upper], rank, real_axis))]
+    if plane is not None:
+        order = order[[found[source[i]][0] == plane for i in order]]
     if modes is not None:
         order = order[:modes]
     selected = np.empty((model.state_size, order.size), dtype=complex)

@@ -114,15 +114,11 @@ def _failed(fields: Sequence[str], status: int, reason: str, modes: int = 0) -> 
     return out
 
 
-def _in_plane(result: StabilityResult) -> list:
-    """The in-plane modes of a result, lowest first (the paper's; in 3-D the out-of-plane ones, which
-    drag damps, come between them and count in the verdict only)."""
-    return [mode for mode in result.modes if mode.plane == "in"]
-
-
 def _stability_record(result: StabilityResult, nodes: int, modes: int) -> Record:
+    """The record of an analysis of the in-plane modes (the paper's; in 3-D the out-of-plane ones, which drag
+    damps, count in the verdict only)."""
     eq = result.equilibrium.summary()
-    in_plane = _in_plane(result)
+    in_plane = result.modes
     first = in_plane[0]
     real, imag, kind = np.full(modes, np.nan), np.full(modes, np.nan), np.full(modes, -1)
     for k, mode in enumerate(in_plane[:modes]):
@@ -142,8 +138,7 @@ def _analysed(
     """The model and analysis of one configuration, or the failed record saying why there is none."""
     try:
         model = TetherModel(*config.model_key)
-        # in 3-D about as many out-of-plane modes as in-plane ones lie below a frequency
-        return model, analyse(model, modes=modes if config.options.planar else 2 * modes + 2, neighbour=neighbour)
+        return model, analyse(model, modes=modes, neighbour=neighbour, plane="in")
     except EquilibriumError as error:
         return _failed(STABILITY_FIELDS, NO_EQUILIBRIUM, f"no equilibrium: {error}", modes)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as error:
@@ -196,7 +191,7 @@ def converged_point(config: RunConfig, start_nodes: int, max_nodes: int, modes: 
         if isinstance(fine, dict):
             return fine
         if not isinstance(coarse, dict):
-            a, b = _in_plane(fine)[0].eigenvalue, _in_plane(coarse)[0].eigenvalue
+            a, b = fine.modes[0].eigenvalue, coarse.modes[0].eigenvalue
             floor = 1e-10 * abs(a)  # the stability round-off (STABILITY_TOLERANCE) of |lambda|
             if abs(a.real - b.real) <= max(CONVERGENCE_TOLERANCE * abs(a.real), floor):
                 return _stability_record(fine, nodes, modes)

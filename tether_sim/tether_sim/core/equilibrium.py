@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .model import TetherModel
+from .model import Discretization, TetherModel, grid_operators
 from .quadrature import interpolation_matrix
 
 RESIDUAL_TOLERANCE = 1e-10
@@ -108,12 +109,22 @@ def interpolated_guess(model: TetherModel, source: TetherModel, state: NDArray[n
     its equilibrium say) at `model`'s nodes, by `source`'s own interpolant (Lagrange polynomials over its
     L adjacent nodes), at rest."""
     coordinates = np.stack(source.node_coordinates(state)[: model.layout.dimensions], axis=1)
-    grid = source.discretization
-    values = interpolation_matrix(source.s0, model.s0[-model.moving_nodes :], grid.stencil_size) @ coordinates
+    values = _grid_interpolation(source.discretization, model.discretization, model.moving_nodes) @ coordinates
     guess = np.zeros(model.state_size)
     for k, name in enumerate(model.layout.positions):
         guess[model.layout.block(name)] = values[:, k]
     return guess
+
+
+@lru_cache(maxsize=32)
+def _grid_interpolation(source: Discretization, target: Discretization, moving: int) -> NDArray[np.float64]:
+    """The interpolation matrix from every node of `source` to the last `moving` nodes of `target`
+    (read-only, built once per pair of grids)."""
+    nodes = grid_operators(source.nodes, source.stencil_size, source.distribution)[0]
+    targets = grid_operators(target.nodes, target.stencil_size, target.distribution)[0][-moving:]
+    matrix = interpolation_matrix(nodes, targets, source.stencil_size)
+    matrix.setflags(write=False)
+    return matrix
 
 
 def solve_started_from(model: TetherModel, source: TetherModel, state: NDArray[np.float64]) -> Equilibrium:
