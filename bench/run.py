@@ -30,8 +30,9 @@ under `deploy_orbit_n40_s` (rows under 1 s timed three times, the shortest count
 of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
-one map on a LocalCluster of one worker and of two (the speed-up, the scheduler's overhead per point:
-wall time minus the workers' compute time), and the 100 x 100 map at N = 24 on two workers.
+one 20 x 20 map on a LocalCluster of one worker and of two, interleaved (the speed-up, a paired ratio; the
+scheduler's overhead per point: wall time minus the workers' compute time), and the 100 x 100 map at N = 24 on two
+workers.
 
 The deploy section runs the same node suite (the same processes and measurement: the ROS client's
 latency, and the states lost against the bag and the sim's published count) with a tether/deploy goal,
@@ -115,6 +116,8 @@ PLANAR = ModelOptions(planar=True)
 REPEATS = 3
 #: Interleaved pairs of runs behind each ratio (paired_ratio).
 PAIRS = 7
+#: Pairs of the one-worker / two-worker 20 x 20 maps behind dask_speedup_2_workers.
+SPEEDUP_PAIRS = 3
 #: The integrator of the fast orbit row (orbit_fast_s).
 FAST_INTEGRATOR = "etd2"
 
@@ -412,36 +415,42 @@ def sweeps(out: dict, log: Callable[[str], None]) -> None:
     exponent = float(np.polyfit(np.log(list(costs)), np.log(list(costs.values())), 1)[0])
     log("stability point (equilibrium, first mode, resolution check), one process: " + ", ".join(
         f"N = {n}: {c * 1e3:.1f} ms" for n, c in costs.items()) + f"; cost ~ N^{exponent:.2f}")  # fmt: skip
-    walls = {}
-    for workers in (1, 2):
-        start = time.perf_counter()
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                               silence_logs=logging.ERROR, host="127.0.0.1")  # fmt: skip
-        client = Client(cluster)
-        try:
-            engine = DaskEngine(client, f"{workers} workers")
-            run_sweep(_map_sweep(8, 4, 2 * workers), engine)  # every worker's imports and kernels loaded
-            started = time.perf_counter() - start
+    clusters, engines = [], {}
+    try:
+        for workers in (1, 2):
+            start = time.perf_counter()
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                   silence_logs=logging.ERROR, host="127.0.0.1")  # fmt: skip
+            client = Client(cluster)
+            clusters.append((client, cluster))
+            engines[workers] = DaskEngine(client, f"{workers} workers")
+            run_sweep(_map_sweep(8, 4, 2 * workers), engines[workers])  # every worker's imports and kernels loaded
+            run_sweep(_map_sweep(24, 2, 2 * workers), engines[workers])  # and the N = 24 grids' operators
+            out[f"dask_cluster_start_{workers}_s"] = time.perf_counter() - start
+        reports = {1: [], 2: []}
+
+        def mapped(workers: int) -> None:
             store = _map_sweep(24, 20, 20)
-            report = run_sweep(store, engine)
-            walls[workers] = report.wall_s
-            if workers == 1:
-                overhead = (report.wall_s - report.compute_s) / store.points
-                out.update(dask_overhead_per_point_s=overhead, dask_overhead_fraction=overhead * store.points
-                           / report.compute_s, dask_chunk_points=store.chunk)  # fmt: skip
-                log(f"20 x 20 map, N = 24, one worker: {report.wall_s:.1f} s in {report.chunks} tasks of "
-                    f"{store.chunk} points; scheduler overhead {overhead * 1e3:.2f} ms per point "
-                    f"({100 * out['dask_overhead_fraction']:.1f} % of the work)")  # fmt: skip
-            else:
-                out.update(dask_speedup_2_workers=walls[1] / walls[2], dask_cluster_start_s=started)
-                log(f"20 x 20 map, N = 24, two workers: {report.wall_s:.1f} s -> speed-up "
-                    f"{out['dask_speedup_2_workers']:.2f} (cluster start and warm-up {started:.1f} s)")  # fmt: skip
-                store = _map_sweep(24, 100, 100)
-                report = run_sweep(store, engine)
-                out.update(map100_n24_s=report.wall_s, map100_n24_failed=report.failed)
-                log(f"100 x 100 map (Fig. 5 ranges), N = 24 global, two workers: {report.wall_s:.1f} s "
-                    f"({report.wall_s / store.points * 1e3:.1f} ms per point, {report.failed} failed points)")
-        finally:
+            reports[workers].append((run_sweep(store, engines[workers]), store))
+
+        speedup = paired_ratio(lambda: mapped(1), lambda: mapped(2), pairs=SPEEDUP_PAIRS)
+        speedup.store(out, "dask_speedup_2_workers")
+        report, store = min(reports[1], key=lambda item: item[0].wall_s)
+        overhead = (report.wall_s - report.compute_s) / store.points
+        out.update(dask_overhead_per_point_s=overhead, dask_overhead_fraction=overhead * store.points
+                   / report.compute_s, dask_chunk_points=store.chunk)  # fmt: skip
+        share = 100 * out["dask_overhead_fraction"]
+        log(f"20 x 20 map, N = 24, one worker: {report.wall_s:.1f} s in {report.chunks} tasks of {store.chunk} "
+            f"points; scheduler overhead {overhead * 1e3:.2f} ms per point ({share:.1f} % of the work)")  # fmt: skip
+        log(f"20 x 20 map, N = 24, one worker against two, interleaved: speed-up x{speedup.text()} (one worker "
+            f"{min(speedup.numerator_s):.1f} s, two {min(speedup.denominator_s):.1f} s at best)")  # fmt: skip
+        store = _map_sweep(24, 100, 100)
+        report = run_sweep(store, engines[2])
+        out.update(map100_n24_s=report.wall_s, map100_n24_failed=report.failed)
+        log(f"100 x 100 map (Fig. 5 ranges), N = 24 global, two workers: {report.wall_s:.1f} s "
+            f"({report.wall_s / store.points * 1e3:.1f} ms per point, {report.failed} failed points)")
+    finally:
+        for client, cluster in clusters:
             client.close()
             cluster.close()
 

@@ -30,8 +30,8 @@ from .tasks import Chunk, ChunkResult, Work
 #: Version of the store layout.
 LAYOUT = 1
 #: Chunks of a sweep: about TARGET_TASKS of them, each of 1 to MAX_CHUNK_POINTS points, and none of
-#: less than MIN_TASK_S of work where the sweep has that much (a task costs the scheduler about 10 ms,
-#: bench/run.py: under 5 % of such a task).
+#: less than MIN_TASK_S of work where the sweep has that much (a task costs the scheduler about 3 ms,
+#: bench/run.py: about 1 % of such a task).
 TARGET_TASKS = 128
 MAX_CHUNK_POINTS = 200
 MIN_TASK_S = 0.25

@@ -54,11 +54,11 @@ class Work:
     @property
     def point_cost_s(self) -> float:
         """A rough cost of one point (two shared cores, numba kernels loaded): a stability point at N
-        nodes takes about 13 ms (N / 16)^1.7 (bench/run.py), a converged one a few of those; a run
-        is taken as costly (its cost depends on its duration and integrator)."""
+        nodes takes about 7.5 ms (N / 16)^1.3 (bench/run.py, 3-D, global stencil), a converged one a few
+        of those; a run is taken as costly (its cost depends on its duration and integrator)."""
         if self.kind == "montecarlo":
             return 1.0
-        stability = 0.013 * (int(self.base.get("nodes", 16)) / 16.0) ** 1.7
+        stability = 0.0075 * (int(self.base.get("nodes", 16)) / 16.0) ** 1.3
         return stability * (4.0 if self.kind == "converged" else 1.0)
 
     @property
