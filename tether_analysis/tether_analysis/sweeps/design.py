@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.stats.qmc
 from numpy.typing import NDArray
 
 from .parameters import parameter
@@ -97,6 +96,8 @@ class Design:
             return np.stack([m.ravel() for m in mesh], axis=1) if mesh else np.zeros((1, 0))
         k = len(self.ranges)
         if self.method == "lhs":
+            import scipy.stats.qmc  # here: its import costs every process a third of a second
+
             unit = scipy.stats.qmc.LatinHypercube(d=k, seed=np.random.default_rng(self.seed)).random(self.count)
             return np.stack([r.map_unit(unit[:, j]) for j, r in enumerate(self.ranges)], axis=1)
         blocks = []

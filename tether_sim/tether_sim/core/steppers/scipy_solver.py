@@ -10,9 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import scipy.integrate
-import scipy.sparse
 from numpy.typing import NDArray
+from scipy.sparse import csc_matrix
 
 from .base import IntegrationError, RhsFunction, Stepper
 
@@ -42,9 +41,11 @@ class ScipyStepper(Stepper):
         self.name = method
         options: dict[str, object] = {"rtol": rtol, "atol": atol, "max_step": max_step}
         if method in IMPLICIT and jacobian is not None:
-            options["jac"] = lambda t, y: scipy.sparse.csc_matrix(jacobian(t, y))
+            options["jac"] = lambda t, y: csc_matrix(jacobian(t, y))
+        from scipy import integrate  # here: its import costs every process a third of a second
+
         self._solver = SCIPY_METHODS[method]
-        self._ode = getattr(scipy.integrate, self._solver)(self.fun, self.t, self.y, T_BOUND, **options)
+        self._ode = getattr(integrate, self._solver)(self.fun, self.t, self.y, T_BOUND, **options)
 
     def _step_impl(self, t_limit: float) -> None:
         message = self._ode.step()
