@@ -2,57 +2,28 @@
 feedback and succeeds; invalid goals are rejected, each with its reason; a goal is cancelled (hold) and a
 reel command aborts one.  Assertions are on simulated time and states."""
 
-import itertools
 import math
-import time
 
 from action_msgs.msg import GoalStatus
-from rcl_interfaces.msg import Log
 from rclpy.action import ActionClient
-from rclpy.duration import Duration
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from tether_msgs.action import Deploy
-from tether_msgs.msg import ReelCommand, TetherState
-from tether_msgs_py import conversions, names
-from tether_msgs_py.qos import REEL_COMMAND_QOS, STREAM_QOS
-from tether_sim.nodes.sim import DEPLOY_TOLERANCE_M, DISCOVERY_SETTLE_S, SimNode
+from tether_msgs.msg import ReelCommand
+from tether_msgs_py import names
+from tether_sim.nodes.sim import DEPLOY_TOLERANCE_M
 from tether_sim.testing import reel_command, wait_for
 
-#: As rosout publishes (transient local, depth 1000): a line logged before discovery matched still arrives.
-_SIMS = itertools.count()
-ROSOUT_QOS = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-#: 10 km / 1000 kg at rest in its equilibrium, planar, N = 10.
-BASE = {"rate_factor": 200.0, "publish_rate_hz": 20.0, "nodes": 10, "planar": True, "length_m": 10000.0,
-        "subsatellite_mass_kg": 1000.0, "tip_velocity_m_s": [0.0, 0.0]}  # fmt: skip
-TIMEOUT_S = 120.0
+from .reel_sims import BASE, TIMEOUT_S, ReelSim, stamp
 
 
-def stamp(msg) -> float:
-    return conversions.from_time(msg.header.stamp)
+class Deployer(ReelSim):
+    """The reel tests' sim with a client of its tether/deploy action."""
 
-
-class Deployer:
-    def __init__(self, graph, **overrides):
-        values = {**BASE, **overrides}
-        # a node name of its own: rosout publishes a process's logs by logger name, so a sim of an earlier test
-        # in this process that is still alive would otherwise carry this one's lines
-        self.name = f"tether_sim_{next(_SIMS)}"
-        self.sim = graph.add(SimNode(
-            context=graph.context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()],
-            cli_args=["--ros-args", "-r", f"__node:={self.name}"],
-        ))  # fmt: skip
-        self.node = graph.node(f"deploy_client_{len(graph.nodes)}")
-        self.states: list[TetherState] = []
-        self.logs: list[str] = []
-        self.node.create_subscription(TetherState, names.STATE_TOPIC, self.states.append, STREAM_QOS)
-        self.node.create_subscription(
-            Log, "/rosout", lambda m: self.logs.append(m.msg) if m.name == self.name else None, ROSOUT_QOS
-        )
+    def __init__(self, graph, **overrides) -> None:
+        super().__init__(graph, "deploy_client", **overrides)
         self.client = ActionClient(self.node, Deploy, names.DEPLOY_ACTION)
         assert self.client.wait_for_server(timeout_sec=10.0)
-        wait_for(lambda: self.states, what="a state")
 
     def send(self, target_m: float, rate_m_s: float, feedback: list | None = None):
         """The goal handle once the server answered."""
@@ -66,10 +37,6 @@ class Deployer:
         future = handle.get_result_async()
         wait_for(future.done, timeout_s=TIMEOUT_S, what="the goal's result")
         return future.result()
-
-    def log(self, text: str) -> str:
-        wait_for(lambda: any(text in line for line in self.logs), timeout_s=TIMEOUT_S, what=f"a log line with {text!r}")
-        return next(line for line in self.logs if text in line)
 
 
 def test_a_goal_reels_to_its_target_with_feedback(graph):
@@ -133,11 +100,7 @@ def test_a_second_goal_is_rejected_and_a_goal_is_cancelled_to_hold(graph):
     assert all(s.reel_mode == ReelCommand.MODE_HOLD and abs(s.reel_rate_m_s) < 1e-3 for s in late)
     again = deployer.send(10100.0, 0.5)  # the server takes goals again
     assert again.accepted
-    publisher = deployer.node.create_publisher(ReelCommand, names.REEL_COMMAND_TOPIC, REEL_COMMAND_QOS)
-    wait_for(lambda: publisher.get_subscription_count() > 0, what="the sim's command subscription")
-    time.sleep(DISCOVERY_SETTLE_S)
-    publisher.publish(reel_command("hold"))
-    assert publisher.wait_for_all_acked(Duration(seconds=TIMEOUT_S)), "the command was not acknowledged"
+    deployer.command(reel_command("hold"))
     answer = deployer.result(again)
     assert answer.status == GoalStatus.STATUS_ABORTED
     assert answer.result.message == "aborted: a reel command (hold 0) took over the reel"

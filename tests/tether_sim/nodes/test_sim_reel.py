@@ -2,71 +2,14 @@
 changes the length as commanded, bad commands are dropped with the field, stale ones fall back to hold, the
 configurations that cannot reel refuse with the reason.  Assertions are on simulated time and states."""
 
-import itertools
-import time
-
 import numpy as np
 import pytest
-from rcl_interfaces.msg import Log
-from rclpy.duration import Duration
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from tether_msgs.msg import ReelCommand, TetherState
-from tether_msgs_py import conversions, names
-from tether_msgs_py.qos import REEL_COMMAND_QOS, STREAM_QOS
+from tether_msgs.msg import ReelCommand
 from tether_sim.config import REEL_SERVO_DAMPING_N_S_M, ConfigError, RunConfig
-from tether_sim.nodes.sim import DISCOVERY_SETTLE_S, SimNode
-from tether_sim.testing import reel_command, wait_for
+from tether_sim.testing import reel_command
 
-#: As rosout publishes (transient local, depth 1000): a line logged before discovery matched still arrives.
-_SIMS = itertools.count()
-ROSOUT_QOS = QoSProfile(depth=1000, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-#: 10 km / 1000 kg at rest in its equilibrium (no kick), planar, N = 10: the hanging tension is 43.3 N.
-BASE = {"rate_factor": 200.0, "publish_rate_hz": 20.0, "nodes": 10, "planar": True, "length_m": 10000.0,
-        "subsatellite_mass_kg": 1000.0, "tip_velocity_m_s": [0.0, 0.0]}  # fmt: skip
-TIMEOUT_S = 120.0  # wall time for a few hundred simulated seconds on a loaded machine
-
-
-def stamp(msg) -> float:
-    return conversions.from_time(msg.header.stamp)
-
-
-class Bench:
-    def __init__(self, graph, **overrides):
-        values = {**BASE, **overrides}
-        # a node name of its own: rosout publishes a process's logs by logger name, so a sim of an earlier test
-        # in this process that is still alive would otherwise carry this one's lines
-        self.name = f"tether_sim_{next(_SIMS)}"
-        self.sim = graph.add(SimNode(
-            context=graph.context, parameter_overrides=[Parameter(k, value=v) for k, v in values.items()],
-            cli_args=["--ros-args", "-r", f"__node:={self.name}"],
-        ))  # fmt: skip
-        node = graph.node(f"reel_client_{len(graph.nodes)}")
-        self.states: list[TetherState] = []
-        self.logs: list[str] = []
-        node.create_subscription(TetherState, names.STATE_TOPIC, self.states.append, STREAM_QOS)
-        node.create_subscription(Log, "/rosout", lambda m: self.logs.append(m.msg) if m.name == self.name else None,
-                                 ROSOUT_QOS)  # fmt: skip
-        self.publisher = node.create_publisher(ReelCommand, names.REEL_COMMAND_TOPIC, REEL_COMMAND_QOS)
-        wait_for(lambda: self.states and self.publisher.get_subscription_count() > 0, what="the sim")
-        time.sleep(DISCOVERY_SETTLE_S)  # discovery is per side: the sim may not know this publisher yet
-
-    def send(self, command: ReelCommand) -> float:
-        """Publishes the command, delivered (acknowledged: the topic is reliable); the simulated time of the
-        last state before it."""
-        t = stamp(self.states[-1])
-        self.publisher.publish(command)
-        assert self.publisher.wait_for_all_acked(Duration(seconds=TIMEOUT_S)), "the command was not acknowledged"
-        return t
-
-    def until(self, t_s: float) -> list[TetherState]:
-        wait_for(lambda: stamp(self.states[-1]) >= t_s, what=f"the state at t = {t_s:g} s", timeout_s=TIMEOUT_S)
-        return list(self.states)
-
-    def log(self, text: str) -> str:
-        wait_for(lambda: any(text in line for line in self.logs), timeout_s=TIMEOUT_S, what=f"a log line with {text!r}")
-        return next(line for line in self.logs if text in line)
+from .reel_sims import BASE, TIMEOUT_S, ReelSim, stamp
 
 
 def between(states, start_s, end_s):
@@ -74,8 +17,8 @@ def between(states, start_s, end_s):
 
 
 def test_rate_then_hold(graph):
-    bench = Bench(graph)
-    t0 = bench.send(reel_command("rate", 1.0))
+    bench = ReelSim(graph, "reel_client")
+    t0 = bench.command(reel_command("rate", 1.0))
     # 0 -> 1 m/s at 0.01 m/s^2 takes 100 s; the follower's time constant is 1 s
     states = between(bench.until(t0 + 220), t0 + 130, t0 + 220)
     t, length = np.array([stamp(s) for s in states]), np.array([s.length_m for s in states])
@@ -83,17 +26,17 @@ def test_rate_then_hold(graph):
     assert abs(rate - 1.0) < 0.02, rate
     assert all(abs(s.reel_rate_m_s - 1.0) < 0.02 and s.reel_mode == ReelCommand.MODE_RATE for s in states)
     assert states[-1].length_m > 10100.0 and states[-1].s0[-1] == states[-1].length_m
-    t1 = bench.send(reel_command("hold"))
+    t1 = bench.command(reel_command("hold"))
     states = between(bench.until(t1 + 200), t1 + 140, t1 + 200)  # braking at 0.01 m/s^2: 100 s
     assert all(abs(s.reel_rate_m_s) < 0.01 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
     assert abs(states[-1].length_m - states[0].length_m) < 0.5
 
 
 def test_tension_is_held_at_the_reel(graph):
-    bench = Bench(graph)
+    bench = ReelSim(graph, "reel_client")
     hanging = bench.states[-1].reel_tension_n
     commanded = hanging + 1.5  # above the hanging tension: the reel takes the tether in as it needs to
-    t0 = bench.send(reel_command("tension", commanded))
+    t0 = bench.command(reel_command("tension", commanded))
     states = between(bench.until(t0 + 250), t0 + 50, t0 + 250)
     assert all(s.reel_mode == ReelCommand.MODE_TENSION for s in states)
     tension = np.array([s.reel_tension_n for s in states])
@@ -104,22 +47,23 @@ def test_tension_is_held_at_the_reel(graph):
 
 
 def test_a_bad_command_is_dropped_with_its_field(graph):
-    bench = Bench(graph)
+    bench = ReelSim(graph, "reel_client")
     bad = reel_command("rate", 1.0)
     bad.value = float("nan")
-    t0 = bench.send(bad)
+    t0 = bench.command(bad)
     assert "value: non-finite" in bench.log("reel command dropped")
     unknown = reel_command("rate", 1.0)
     unknown.mode = 9
-    bench.send(unknown)
+    bench.command(unknown)
     assert "mode: 9 is not a ReelCommand MODE_" in bench.log("mode: 9")
     states = between(bench.until(t0 + 60), t0, t0 + 60)
     assert all(s.length_m == 10000.0 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
 
 
 def test_a_stale_command_falls_back_to_hold(graph):
-    bench = Bench(graph, reel_command_timeout_s=30.0, rate_factor=50.0)  # a tick advances 2.5 s, as do the states
-    t0 = bench.send(reel_command("rate", 0.5))
+    # a tick advances 2.5 s, as do the states
+    bench = ReelSim(graph, "reel_client", reel_command_timeout_s=30.0, rate_factor=50.0)
+    t0 = bench.command(reel_command("rate", 0.5))
     states = bench.until(t0 + 90)
     assert "reel command stale" in bench.log("stale")
     modes = [(stamp(s), s.reel_mode) for s in states if stamp(s) > t0]
@@ -131,16 +75,16 @@ def test_a_stale_command_falls_back_to_hold(graph):
 
 
 def test_a_configuration_that_cannot_reel_refuses_with_the_reason(graph):
-    damped = Bench(graph, damping_kg_s=2.0)
-    t0 = damped.send(reel_command("rate", 1.0))
+    damped = ReelSim(graph, "reel_client", damping_kg_s=2.0)
+    t0 = damped.command(reel_command("rate", 1.0))
     assert "takes no damping" in damped.log("reel command refused")
     states = between(damped.until(t0 + 40), t0, t0 + 40)
     assert all(s.length_m == 10000.0 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
 
 
 def test_the_brake_holds_whatever_the_commands_say(graph):
-    braked = Bench(graph, reel_brake=True)
-    t0 = braked.send(reel_command("rate", 1.0))
+    braked = ReelSim(graph, "reel_client", reel_brake=True)
+    t0 = braked.command(reel_command("rate", 1.0))
     states = between(braked.until(t0 + 60), t0 + 1, t0 + 60)
     assert all(abs(s.reel_rate_m_s) < 1e-9 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
     assert all(abs(s.length_m - 10000.0) < 1e-6 for s in states)
