@@ -30,7 +30,7 @@ under `deploy_orbit_n40_s` (rows under 1 s timed three times, the shortest count
 of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
-one 20 x 20 map on a LocalCluster of one worker and of two, interleaved (the speed-up, a paired ratio; the
+one 30 x 30 map on a LocalCluster of one worker and of two, interleaved (the speed-up, a paired ratio; the
 scheduler's overhead per point: wall time minus the workers' compute time), and the 100 x 100 map at N = 24 on two
 workers.
 
@@ -116,8 +116,9 @@ PLANAR = ModelOptions(planar=True)
 REPEATS = 3
 #: Interleaved pairs of runs behind each ratio (paired_ratio).
 PAIRS = 7
-#: Pairs of the one-worker / two-worker 20 x 20 maps behind dask_speedup_2_workers.
+#: Pairs of the one-worker / two-worker maps (SPEEDUP_MAP x SPEEDUP_MAP points, N = 24) behind dask_speedup_2_workers.
 SPEEDUP_PAIRS = 3
+SPEEDUP_MAP = 30
 #: The integrator of the fast orbit row (orbit_fast_s).
 FAST_INTEGRATOR = "etd2"
 
@@ -430,7 +431,7 @@ def sweeps(out: dict, log: Callable[[str], None]) -> None:
         reports = {1: [], 2: []}
 
         def mapped(workers: int) -> None:
-            store = _map_sweep(24, 20, 20)
+            store = _map_sweep(24, SPEEDUP_MAP, SPEEDUP_MAP)
             reports[workers].append((run_sweep(store, engines[workers]), store))
 
         speedup = paired_ratio(lambda: mapped(1), lambda: mapped(2), pairs=SPEEDUP_PAIRS)
@@ -440,9 +441,10 @@ def sweeps(out: dict, log: Callable[[str], None]) -> None:
         out.update(dask_overhead_per_point_s=overhead, dask_overhead_fraction=overhead * store.points
                    / report.compute_s, dask_chunk_points=store.chunk)  # fmt: skip
         share = 100 * out["dask_overhead_fraction"]
-        log(f"20 x 20 map, N = 24, one worker: {report.wall_s:.1f} s in {report.chunks} tasks of {store.chunk} "
+        side = f"{SPEEDUP_MAP} x {SPEEDUP_MAP} map, N = 24"
+        log(f"{side}, one worker: {report.wall_s:.1f} s in {report.chunks} tasks of {store.chunk} "
             f"points; scheduler overhead {overhead * 1e3:.2f} ms per point ({share:.1f} % of the work)")  # fmt: skip
-        log(f"20 x 20 map, N = 24, one worker against two, interleaved: speed-up x{speedup.text()} (one worker "
+        log(f"{side}, one worker against two, interleaved: speed-up x{speedup.text()} (one worker "
             f"{min(speedup.numerator_s):.1f} s, two {min(speedup.denominator_s):.1f} s at best)")  # fmt: skip
         store = _map_sweep(24, 100, 100)
         report = run_sweep(store, engines[2])
