@@ -36,6 +36,38 @@ class IntegrationError(RuntimeError):
     (a step beyond the stability limit, the energy budget spent, a physically implausible state)."""
 
 
+def checked_tolerances(rtol: float, atol: float) -> tuple[float, float]:
+    """(rtol, atol) as floats; ValueError naming the first that is not finite and > 0."""
+    for key, value in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(value) and value > 0):
+            raise ValueError(f"{key}: must be finite and > 0, got {value!r}")
+    return float(rtol), float(atol)
+
+
+def starting_step(
+    fun: Callable[[float, NDArray[np.float64]], NDArray[np.float64]],
+    t: float,
+    y: NDArray[np.float64],
+    f: NDArray[np.float64],
+    error_order: int,
+    rtol: float,
+    atol: float,
+) -> float:
+    """Hairer, Norsett & Wanner's starting step (II.4, as scipy selects it) for a method whose error estimate
+    is of order error_order, from (t, y) with f = fun(t, y); one more evaluation of fun."""
+    scale = atol + np.abs(y) * rtol
+    d0 = np.sqrt(np.mean((y / scale) ** 2))
+    d1 = np.sqrt(np.mean((f / scale) ** 2))
+    h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
+    f1 = fun(t + h0, y + h0 * f)
+    d2 = np.sqrt(np.mean(((f1 - f) / scale) ** 2)) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (error_order + 1))
+    return float(min(100 * h0, h1))
+
+
 class Stepper(ABC):
     """Base class: t, y, status, nfev, and the two ways to move forward."""
 

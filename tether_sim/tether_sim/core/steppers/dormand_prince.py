@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..kernels import COMPILE_ERRORS, CompiledRhs, compile_failed, jit, tether_rhs
-from .base import IntegrationError, RhsFunction, Stepper
+from .base import IntegrationError, RhsFunction, Stepper, checked_tolerances, starting_step
 
 C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 A = np.array([
@@ -144,29 +144,12 @@ class DormandPrince45(Stepper):
         kernel: CompiledRhs | None = None,
     ) -> None:
         super().__init__(fun, t0, y0)
-        for key, value in (("rtol", rtol), ("atol", atol)):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{key}: must be finite and > 0, got {value!r}")
-        self.rtol, self.atol = float(rtol), float(atol)
+        self.rtol, self.atol = checked_tolerances(rtol, atol)
         self.kernel = kernel if kernel is not None and kernel.function is tether_rhs else None
         self.rejected = 0
         self._error_old = INITIAL_ERROR
         self._f = self.fun(self.t, self.y)
-        self.step_size = self._initial_step()
-
-    def _initial_step(self) -> float:
-        """Hairer, Norsett & Wanner's starting step (II.4), as scipy selects it for RK45."""
-        scale = self.atol + np.abs(self.y) * self.rtol
-        d0 = np.sqrt(np.mean((self.y / scale) ** 2))
-        d1 = np.sqrt(np.mean((self._f / scale) ** 2))
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        f1 = self.fun(self.t + h0, self.y + h0 * self._f)
-        d2 = np.sqrt(np.mean(((f1 - self._f) / scale) ** 2)) / h0
-        if d1 <= 1e-15 and d2 <= 1e-15:
-            h1 = max(1e-6, h0 * 1e-3)
-        else:
-            h1 = (0.01 / max(d1, d2)) ** (1.0 / 5.0)
-        return float(min(100 * h0, h1))
+        self.step_size = starting_step(self.fun, self.t, self.y, self._f, 4, self.rtol, self.atol)
 
     def _step_impl(self, t_limit: float) -> None:
         self._run(t_limit, 1)

@@ -53,7 +53,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from ..kernels import COMPILE_ERRORS, CompiledRhs, compile_failed, jit, tether_rhs
-from .base import IntegrationError, RhsFunction, Stepper
+from .base import IntegrationError, RhsFunction, Stepper, checked_tolerances, starting_step
 
 #: ROS34PW2 (Rang & Angermann 2005): gamma, alpha_ij, gamma_ij (i > j), b and the embedded b-hat.
 GAMMA = 4.3586652150845900e-01
@@ -413,10 +413,7 @@ class RosenbrockW(Stepper):
         None: dense); ordering: the factoring order of the state (None: as it is), its last `border` entries
         eliminated through their Schur complement."""
         super().__init__(fun, t0, y0)
-        for key, value in (("rtol", rtol), ("atol", atol)):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{key}: must be finite and > 0, got {value!r}")
-        self.rtol, self.atol = float(rtol), float(atol)
+        self.rtol, self.atol = checked_tolerances(rtol, atol)
         self.kernel = kernel if kernel is not None and kernel.function is tether_rhs else None
         n = self.y.size
         self.ordering = np.arange(n, dtype=np.int64) if ordering is None else np.asarray(ordering, dtype=np.int64)
@@ -430,7 +427,8 @@ class RosenbrockW(Stepper):
         self._packed = np.zeros((n, 2 * self._kl + self._ku + 1 + border))
         self._counts = np.zeros(5, dtype=np.int64)
         self._f = self.fun(self.t, self.y)
-        self._control = np.array([self._initial_step(), 0.0, -1.0, INITIAL_ERROR])
+        first = starting_step(self.fun, self.t, self.y, self._f, 2, self.rtol, self.atol)  # the embedded order 2
+        self._control = np.array([first, 0.0, -1.0, INITIAL_ERROR])
 
     def _prepare(self, pattern: tuple | None) -> tuple[tuple, int, int]:
         """The colouring's arrays for `_jacobian_any` and the tether block's band in the factoring order."""
@@ -454,17 +452,6 @@ class RosenbrockW(Stepper):
         kl = int(max(0, offsets.max(initial=0)))
         ku = int(max(0, -offsets.min(initial=0)))
         return colouring, kl, ku
-
-    def _initial_step(self) -> float:
-        """Hairer, Norsett & Wanner's starting step (II.4) for a method of order 3."""
-        scale = self.atol + np.abs(self.y) * self.rtol
-        d0 = np.sqrt(np.mean((self.y / scale) ** 2))
-        d1 = np.sqrt(np.mean((self._f / scale) ** 2))
-        h0 = 1e-6 if d0 < 1e-5 or d1 < 1e-5 else 0.01 * d0 / d1
-        f1 = self.fun(self.t + h0, self.y + h0 * self._f)
-        d2 = np.sqrt(np.mean(((f1 - self._f) / scale) ** 2)) / h0
-        h1 = max(1e-6, h0 * 1e-3) if d1 <= 1e-15 and d2 <= 1e-15 else (0.01 / max(d1, d2)) ** (1.0 / 3.0)
-        return float(min(100 * h0, h1))
 
     @property
     def step_size(self) -> float:
