@@ -126,21 +126,17 @@ def analyse(
     """
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
+    def first_solve(grid: TetherModel) -> Equilibrium:
+        return solve_equilibrium(grid) if neighbour is None else solve_started_from(grid, *neighbour)
+
     coarse_model = coarse_grid(model) if method == "dense" else None
-    if coarse_model is None:
-        coarse_state = None
-    elif neighbour is None:
-        coarse_state = solve_equilibrium(coarse_model).state
-    else:
-        coarse_state = solve_started_from(coarse_model, *neighbour).state
+    coarse_state = None if coarse_model is None else first_solve(coarse_model).state
     if equilibrium is not None:
         eq = equilibrium
     elif coarse_model is not None:
         eq = solve_started_from(model, coarse_model, coarse_state)
-    elif neighbour is not None:
-        eq = solve_started_from(model, *neighbour)
     else:
-        eq = solve_equilibrium(model)
+        eq = first_solve(model)
     jac = model.jacobian(eq.state)
     blocks = plane_blocks(model, jac)
     coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
@@ -227,11 +223,16 @@ def coarse_grid(model: TetherModel) -> TetherModel | None:
     """The model on the grid with RESOLUTION_RATIO times the nodes, which the resolution check compares
     with (None: every mode counts as resolved, for the massless tether or a grid too small to coarsen)."""
     d = model.discretization
-    coarse_nodes = max(4, round(RESOLUTION_RATIO * d.nodes))
-    if model.options.massless_tether or coarse_nodes >= d.nodes:
+    nodes = coarse_nodes(d.nodes)
+    if model.options.massless_tether or nodes >= d.nodes:
         return None
-    stencil = None if d.stencil is None else min(d.stencil, coarse_nodes)
-    return replace(model, discretization=replace(d, nodes=coarse_nodes, stencil=stencil))
+    stencil = None if d.stencil is None else min(d.stencil, nodes)
+    return replace(model, discretization=replace(d, nodes=nodes, stencil=stencil))
+
+
+def coarse_nodes(nodes: int) -> int:
+    """The nodes of the grid a resolution check compares N nodes with: RESOLUTION_RATIO N, at least 4."""
+    return max(4, round(RESOLUTION_RATIO * nodes))
 
 
 def _coarse_spectra(coarse: TetherModel, state: NDArray[np.float64]) -> dict[Plane, NDArray[np.complex128]]:

@@ -30,7 +30,7 @@ from tether_sim.core import (
 from tether_sim.core.steppers.selection import AUTO, choose_integrator
 
 from .modes import ModeKind
-from .stability import RESOLUTION_RATIO, Neighbour, StabilityResult, analyse
+from .stability import Neighbour, StabilityResult, analyse, coarse_nodes
 
 #: Most worker processes a sweep takes: beyond, the number is a mistake, not a machine.
 MAX_JOBS = 1024
@@ -156,11 +156,6 @@ def stability_point(
         return analysed, None
     model, result = analysed
     return _stability_record(result, config.discretization.nodes, modes), (model, result.equilibrium.state)
-
-
-def coarse_nodes(nodes: int) -> int:
-    """The grid a resolution check compares N with: RESOLUTION_RATIO N (at least 4), as analyse does."""
-    return max(4, round(RESOLUTION_RATIO * nodes))
 
 
 def _next_nodes(nodes: int) -> int:
