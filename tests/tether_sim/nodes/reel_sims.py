@@ -62,6 +62,14 @@ class ReelSim:
         assert self.publisher.wait_for_all_acked(Duration(seconds=TIMEOUT_S)), "the command was not acknowledged"
         return t
 
+    def applied(self, mode: int, after_s: float) -> float:
+        """The simulated time of the first state after `after_s` in `mode`: the sim took the command no later.
+        Delivery takes wall time, which at a high rate factor is many simulated seconds on a loaded machine, so
+        a test times what the command does from here, not from when it was sent."""
+        first = lambda: next((stamp(s) for s in self.states if stamp(s) > after_s and s.reel_mode == mode), None)  # noqa: E731
+        wait_for(lambda: first() is not None, what=f"a state in mode {mode} after t = {after_s:g} s", timeout_s=TIMEOUT_S)
+        return first()
+
     def until(self, t_s: float) -> list[TetherState]:
         wait_for(lambda: stamp(self.states[-1]) >= t_s, what=f"the state at t = {t_s:g} s", timeout_s=TIMEOUT_S)
         return list(self.states)

@@ -16,18 +16,20 @@ def between(states, start_s, end_s):
     return [s for s in states if start_s <= stamp(s) <= end_s]
 
 
-def test_rate_then_hold(graph):
+def test_rate_then_hold(graph, report):
     bench = ReelSim(graph, "reel_client")
-    t0 = bench.command(reel_command("rate", 1.0))
+    sent = bench.command(reel_command("rate", 1.0))
+    t0 = bench.applied(ReelCommand.MODE_RATE, sent)
+    report(f"rate command: first state in rate mode {t0 - sent:.1f} simulated s after the last state before it")
     # 0 -> 1 m/s at 0.01 m/s^2 takes 100 s; the follower's time constant is 1 s
-    states = between(bench.until(t0 + 220), t0 + 130, t0 + 220)
+    states = between(bench.until(t0 + 210), t0 + 120, t0 + 210)
     t, length = np.array([stamp(s) for s in states]), np.array([s.length_m for s in states])
     rate = np.polyfit(t, length, 1)[0]
     assert abs(rate - 1.0) < 0.02, rate
     assert all(abs(s.reel_rate_m_s - 1.0) < 0.02 and s.reel_mode == ReelCommand.MODE_RATE for s in states)
     assert states[-1].length_m > 10100.0 and states[-1].s0[-1] == states[-1].length_m
-    t1 = bench.command(reel_command("hold"))
-    states = between(bench.until(t1 + 200), t1 + 140, t1 + 200)  # braking at 0.01 m/s^2: 100 s
+    t1 = bench.applied(ReelCommand.MODE_HOLD, bench.command(reel_command("hold")))
+    states = between(bench.until(t1 + 190), t1 + 130, t1 + 190)  # braking at 0.01 m/s^2: 100 s
     assert all(abs(s.reel_rate_m_s) < 0.01 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
     assert abs(states[-1].length_m - states[0].length_m) < 0.5
 
@@ -36,7 +38,7 @@ def test_tension_is_held_at_the_reel(graph):
     bench = ReelSim(graph, "reel_client")
     hanging = bench.states[-1].reel_tension_n
     commanded = hanging + 1.5  # above the hanging tension: the reel takes the tether in as it needs to
-    t0 = bench.command(reel_command("tension", commanded))
+    t0 = bench.applied(ReelCommand.MODE_TENSION, bench.command(reel_command("tension", commanded)))
     states = between(bench.until(t0 + 250), t0 + 50, t0 + 250)
     assert all(s.reel_mode == ReelCommand.MODE_TENSION for s in states)
     tension = np.array([s.reel_tension_n for s in states])
