@@ -30,9 +30,9 @@ under `deploy_orbit_n40_s` (rows under 1 s timed three times, the shortest count
 of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
-one 30 x 30 map on a LocalCluster of one worker and of two, interleaved (the speed-up, a paired ratio; the
-scheduler's overhead per point: wall time minus the workers' compute time), and the 100 x 100 map at N = 24 on two
-workers.
+one 30 x 30 map on a LocalCluster of one worker and of two (as `tether map` starts it, engine.local_cluster),
+interleaved (the speed-up, a paired ratio; the scheduler's overhead per point: wall time minus the workers'
+compute time), and the 100 x 100 map at N = 24 on two workers.
 
 The deploy section runs the same node suite (the same processes and measurement: the ROS client's
 latency, and the states lost against the bag and the sim's published count) with a tether/deploy goal,
@@ -399,12 +399,10 @@ def _map_sweep(nodes: int, lengths: int, masses: int):
 
 def sweeps(out: dict, log: Callable[[str], None]) -> None:
     """Stability maps on Dask: cost per point against N, one worker against two, the 100 x 100 map."""
-    import logging
-
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     from tether_analysis.sweeps import run_sweep
-    from tether_analysis.sweeps.engine import DaskEngine, InProcess
+    from tether_analysis.sweeps.engine import DaskEngine, InProcess, local_cluster
 
     costs = {}
     run_sweep(_map_sweep(8, 2, 2), InProcess())  # BLAS on one thread, kernels loaded
@@ -420,8 +418,7 @@ def sweeps(out: dict, log: Callable[[str], None]) -> None:
     try:
         for workers in (1, 2):
             start = time.perf_counter()
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                   silence_logs=logging.ERROR, host="127.0.0.1")  # fmt: skip
+            cluster = local_cluster(workers)  # as `tether map --jobs 2` starts it
             client = Client(cluster)
             clusters.append((client, cluster))
             engines[workers] = DaskEngine(client, f"{workers} workers")

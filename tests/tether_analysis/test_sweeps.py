@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import os
 import signal
 import socket
@@ -28,7 +27,7 @@ from tether_analysis.core.stability import STABILITY_TOLERANCE, analyse
 from tether_analysis.core.sweep import CONVERGENCE_TOLERANCE, STATUSES, coarse_nodes
 from tether_analysis.sweeps import Axis, Design, Range, SweepStore, Work, as_grid, run_sweep, stability_map
 from tether_analysis.sweeps.design import BLOCK
-from tether_analysis.sweeps.engine import DaskEngine, InProcess
+from tether_analysis.sweeps.engine import LOCAL_CLUSTER_CONFIG, DaskEngine, InProcess, local_cluster
 from tether_analysis.sweeps.output import write_map_csv, write_sweep_csv
 from tether_analysis.sweeps.tasks import tune_allocator
 from tether_sim.config import RunConfig
@@ -56,8 +55,7 @@ def free_port() -> int:
 
 @pytest.fixture(scope="module")
 def local_client() -> Iterator[object]:
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                       silence_logs=logging.ERROR, host="127.0.0.1")  # fmt: skip
+    cluster = local_cluster(2)  # as `tether map --jobs 2` starts it
     client = distributed.Client(cluster)
     yield client
     client.close()
@@ -184,6 +182,16 @@ def test_workers_keep_freed_memory_for_reuse(local_client):
     environments = local_client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
     assert set(environments.values()) == {"65536"}  # what the thresholds are tuned against
     assert set(local_client.run(tune_allocator).values()) == {True}
+
+
+def test_the_local_workers_run_with_the_cluster_settings(local_client):
+    """The workers of the local cluster take LOCAL_CLUSTER_CONFIG (Dask's statistical profiler off, its
+    monitors sampled less often) from the process that starts them; this process keeps its own."""
+    import dask
+
+    settings = local_client.run(lambda: {key: dask.config.get(key) for key in LOCAL_CLUSTER_CONFIG})
+    assert len(settings) == 2 and all(found == LOCAL_CLUSTER_CONFIG for found in settings.values())
+    assert dask.config.get("distributed.worker.profile.enabled") is True
 
 
 def test_cli_map_on_an_external_scheduler_writes_the_same_csv(tmp_path, external):

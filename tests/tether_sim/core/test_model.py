@@ -116,16 +116,25 @@ def test_small_perturbation_follows_the_linearization(report):
     assert deviations[0] / deviations[1] == pytest.approx(2.0, rel=0.1)
 
 
+@pytest.mark.parametrize(
+    ("grid", "share"),
+    [(Discretization(60, 3, "uniform"), 0.1), (Discretization(24), 0.55), (Discretization(110), 0.55)],
+    ids=["L = 3", "global", "global N = 110"],
+)
 @pytest.mark.parametrize("planar", [True, False], ids=["planar", "3-D"])
-def test_coloured_jacobian_equals_the_dense_one(planar, report):
-    """Local stencils: the Jacobian from coloured columns is the full complex-step Jacobian (bit for bit
-    in the planar model; in 3-D to 1 ulp: a few entries sum their complex parts in another order)."""
-    m = model(Discretization(60, 3, "uniform"), planar=planar)
+def test_coloured_jacobian_equals_the_dense_one(grid, share, planar, report):
+    """The Jacobian from coloured columns is the full complex-step Jacobian (bit for bit in the planar
+    model; in 3-D to 1 ulp: a few entries sum their complex parts in another order).  Local stencils
+    take a few colours; a global one a colour per position column and a few for the velocities, which
+    act on their own node (at N = 110 the pattern's generic state must keep every node taut: a random
+    disturbance of 1e-6 l0 there strains the tether by more than its 1 % stretch)."""
+    m = model(grid, planar=planar)
     state = Perturbation(tip_velocity_m_s=(0.2, 0.4, 0.3 * (not planar))).apply(m, spectrum(m)[1].state)
     coloured = m.jacobian(state)
     dense = m._dense_jacobian(state)
-    report(f"N = 60, L = 3, {'planar' if planar else '3-D'}: {m._colouring[3]} colours for {m.state_size} columns")
-    assert m._colouring[3] < m.state_size / 10
+    colours = m.jacobian_pattern()[3]
+    report(f"{grid}, {'planar' if planar else '3-D'}: {colours} colours for {m.state_size} columns")
+    assert colours < share * m.state_size
     np.testing.assert_allclose(coloured, dense, rtol=0 if planar else 2e-15, atol=0)
 
 

@@ -66,8 +66,10 @@ class ReelSim:
         """The simulated time of the first state after `after_s` in `mode`: the sim took the command no later.
         Delivery takes wall time, which at a high rate factor is many simulated seconds on a loaded machine, so
         a test times what the command does from here, not from when it was sent."""
-        first = lambda: next((stamp(s) for s in self.states if stamp(s) > after_s and s.reel_mode == mode), None)  # noqa: E731
-        wait_for(lambda: first() is not None, what=f"a state in mode {mode} after t = {after_s:g} s", timeout_s=TIMEOUT_S)
+        def first() -> float | None:
+            return next((stamp(s) for s in self.states if stamp(s) > after_s and s.reel_mode == mode), None)
+
+        wait_for(lambda: first() is not None, what=f"a state in mode {mode} after {after_s:g} s", timeout_s=TIMEOUT_S)
         return first()
 
     def until(self, t_s: float) -> list[TetherState]:

@@ -77,6 +77,30 @@ def _quiet() -> None:
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
+#: Dask's settings for the local cluster a sweep starts: its own monitoring sampled less often.  With
+#: Dask's defaults (the statistical profiler every 10 ms, the GIL monitor every 1 ms, the system monitor
+#: every 0.5 s, the event-loop check every 20 ms) an idle cluster of two workers keeps some 17 % of a core
+#: busy, 5 % of it in each worker; with these, 5 % in all.  An external cluster keeps its own settings.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.admin.tick.interval": "500ms",
+}
+
+
+def local_cluster(workers: int) -> Any:
+    """A distributed.LocalCluster of `workers` single-threaded worker processes on loopback, the dashboard
+    on a free port, Dask's monitoring as LOCAL_CLUSTER_CONFIG sets it (the workers take the configuration
+    they are started with)."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            silence_logs=logging.ERROR, host="127.0.0.1")  # fmt: skip
+
+
 @contextlib.contextmanager
 def open_engine(
     jobs: int | None = None,
@@ -108,13 +132,10 @@ def open_engine(
     if workers == 1 or (jobs is None and points is not None and points <= SMALL_SWEEP_POINTS):
         yield InProcess()
         return
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     _quiet()
-    cluster = LocalCluster(  # the dashboard on a free port
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-        silence_logs=logging.ERROR, host="127.0.0.1",
-    )  # fmt: skip
+    cluster = local_cluster(workers)
     client = Client(cluster)
     try:
         yield DaskEngine(client, f"a local Dask cluster of {workers} worker processes")

@@ -4,8 +4,9 @@ The equilibrium is the root of the same right-hand side the simulation
 integrates, with u = v = 0 (so the damping term vanishes): the accelerations
 at the N - 1 moving nodes as functions of their positions.  The residual is
 the largest dimensionless acceleration (units omega^2 l0).  Newton's method
-with the exact Jacobian and a backtracking line search, from a straight
-vertical tether; if that fails, continuation in the drag coefficients.
+with the exact Jacobian (kept over chord steps while they converge fast) and a
+backtracking line search, from a straight vertical tether; if that fails,
+continuation in the drag coefficients.
 
 The 3-D model's equilibrium is the in-plane one with z = w = 0: nothing pushes the tether out of
 the orbit plane (the air co-rotates in it), and restricted to z = w = 0 the 3-D right-hand side is
@@ -32,6 +33,10 @@ RESIDUAL_TOLERANCE = 1e-10
 FLOOR_FACTOR = 10.0
 #: ... but never above this (dimensionless acceleration; the balance it resolves is of order 1).
 FLOOR_CAP = 1e-4
+#: Newton keeps its factored Jacobian while each step takes the residual below this fraction of the last
+#: (from the straight guess at N = 12 to 60: 33 % fewer Jacobians for 40 % more right-hand sides, each some
+#: hundred times cheaper; from a close start, as in a stability map, 1.7 Jacobians a solve instead of 2.5).
+REUSE_CONTRACTION = 0.1
 
 
 class EquilibriumError(RuntimeError):
@@ -201,6 +206,17 @@ def _in_plane(
 def _newton(
     model: TetherModel, start: NDArray[np.float64], tolerance: float, max_iterations: int
 ) -> tuple[NDArray[np.float64], float, int, float]:
+    """Newton with a backtracking line search, to the residual tolerance or, after a first step, to within
+    FLOOR_FACTOR of the round-off floor where no step can do much better (a Newton step, a chord step
+    that no longer divides the residual by 1 / REUSE_CONTRACTION, a line search that finds no lower
+    residual).
+
+    A factored Jacobian is kept while each step divides the residual by at least 1 / REUSE_CONTRACTION
+    (a chord step costs one right-hand side and two triangular solves, the Jacobian some hundred); it is
+    refreshed after a step that falls short of that and before a step that fails the line search is
+    retried.  Newton gives up where a step with a fresh Jacobian fails it."""
+    from scipy.linalg.lapack import dgetrf, dgetrs  # here: the command line starts without scipy
+
     n2 = 2 * model.moving_nodes
     state = start.copy()
     state[n2:] = 0.0
@@ -208,16 +224,27 @@ def _newton(
     def residual_of(s: NDArray[np.float64]) -> NDArray[np.float64]:
         return model.rhs(0.0, s)[n2:]
 
+    def floor_at(s: NDArray[np.float64]) -> float:
+        return residual_floor(jacobian_norm, s[:n2])
+
+    def excused(s: NDArray[np.float64]) -> float:
+        # the floor only excuses round-off: it grows with a diverging iterate, so it is capped
+        return min(FLOOR_FACTOR * floor_at(s), FLOOR_CAP)
+
     r = residual_of(state)
     norm = float(np.max(np.abs(r)))
-    for iteration in range(1, max_iterations + 1):
-        if not math.isfinite(norm):
-            break
-        jac = model.jacobian(state, positions_only=True)[n2:]
-        try:
-            step = np.linalg.solve(jac, -r)
-        except np.linalg.LinAlgError:
-            break
+    factored = None  # the LU of the Jacobian at an earlier iterate and its pivots; None: form it at this one
+    iteration = 0
+    while iteration < max_iterations and math.isfinite(norm):
+        fresh = factored is None
+        if fresh:
+            jac = model.jacobian(state, positions_only=True)[n2:]
+            jacobian_norm = float(np.max(np.sum(np.abs(jac), axis=1)))
+            lu, pivots, info = dgetrf(jac)
+            if info != 0 or not np.all(np.isfinite(lu)):
+                break  # singular
+            factored = (lu, pivots)
+        step = dgetrs(*factored, -r)[0]
         lam = 1.0
         while lam > 1e-4:
             trial = state.copy()
@@ -227,20 +254,27 @@ def _newton(
             if math.isfinite(trial_norm) and trial_norm < (1.0 - 1e-4 * lam) * norm:
                 break
             lam *= 0.5
-        else:
-            break
+        else:  # no step lowers the residual
+            if iteration and norm <= excused(state):
+                return state, norm, iteration, floor_at(state)
+            if fresh:
+                break
+            factored = None  # a stale Jacobian: this iterate again with a fresh one
+            continue
+        iteration += 1
+        contracted = trial_norm <= REUSE_CONTRACTION * norm
         state, r, norm = trial, r_trial, trial_norm
-        floor = residual_floor(jac, state[:n2])
-        # the floor only excuses round-off: it grows with a diverging iterate, so it is capped
-        if norm <= max(tolerance, min(FLOOR_FACTOR * floor, FLOOR_CAP)):
-            return state, norm, iteration, floor
+        if norm <= tolerance or ((fresh or not contracted) and norm <= excused(state)):
+            return state, norm, iteration, floor_at(state)
+        if not contracted:
+            factored = None
     raise EquilibriumError(f"equilibrium: Newton stopped at residual {norm:.3e} (tolerance {tolerance:.1e})")
 
 
-def residual_floor(jacobian: NDArray[np.float64], positions: NDArray[np.float64]) -> float:
-    """eps ||J||_inf max(1, ||x||_inf): the round-off level of the residual at these positions."""
-    norm = float(np.max(np.sum(np.abs(jacobian), axis=1)))
-    return float(np.finfo(float).eps * norm * max(1.0, float(np.max(np.abs(positions)))))
+def residual_floor(jacobian_norm: float, positions: NDArray[np.float64]) -> float:
+    """eps ||J||_inf max(1, ||x||_inf): the round-off level of the residual at these positions, from the
+    infinity norm of the acceleration-position Jacobian."""
+    return float(np.finfo(float).eps * jacobian_norm * max(1.0, float(np.max(np.abs(positions)))))
 
 
 def _drag_continuation(

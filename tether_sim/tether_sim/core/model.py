@@ -157,34 +157,72 @@ class Discretization:
         return self.nodes if self.stencil is None else self.stencil
 
 
-#: Below this fraction of non-zeros the Jacobian is formed by coloured columns.
+#: Below this fraction of non-zeros a Jacobian counts as sparse (for the solvers that use its pattern).
 SPARSE_FRACTION = 0.25
+#: The Jacobian is formed by coloured columns when they take at most this fraction of the evaluations of
+#: one per column (local stencils: a few per cent; a global stencil without damping about half, the
+#: velocity columns, which act on their own node alone, sharing colours).
+COLOURED_FRACTION = 0.75
 #: Colourings kept per sparsity pattern (TetherModel._sparsity_key), shared by the models of a process.
 MAX_COLOURINGS = 32
-_COLOURINGS: dict[tuple, tuple | bool] = {}
+_COLOURINGS: dict[tuple, ColumnColouring | bool] = {}
 _COLOURINGS_LOCK = threading.Lock()
 
 
-def _column_colouring(jac: Array) -> tuple | bool:
-    """(rows, cols, colour of each column, number of colours) of the pattern, or False if dense."""
+@dataclass(frozen=True)
+class ColumnColouring:
+    """A Jacobian's non-zeros (rows, cols), the colour of each column (columns of one colour share no
+    row) and the number of colours; `seeding` keeps, per number of leading columns asked, the seeds and
+    the scatter from the compressed evaluation to the matrix (found once, shared by the models of one
+    sparsity pattern)."""
+
+    rows: Array
+    cols: Array
+    colour: Array
+    count: int
+    _seedings: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def pattern(self) -> tuple[Array, Array, Array, int]:
+        return self.rows, self.cols, self.colour, self.count
+
+    def seeding(self, columns: int) -> tuple[Array, Array, Array]:
+        """(seeds: one column a colour of the first `columns` columns, flat indices into the Jacobian's
+        first `columns` columns, flat indices into the compressed evaluation they come from)."""
+        seeding = self._seedings.get(columns)
+        if seeding is None:
+            groups, group_of = np.unique(self.colour[:columns], return_inverse=True)
+            seeds = np.zeros((self.colour.size, groups.size))
+            seeds[np.arange(columns), group_of] = 1.0
+            asked = self.cols < columns
+            rows, cols = self.rows[asked], self.cols[asked]
+            seeding = (seeds, rows * columns + cols, rows * groups.size + group_of[cols])
+            for a in seeding:
+                a.setflags(write=False)
+            self._seedings[columns] = seeding
+        return seeding
+
+
+def _column_colouring(jac: Array) -> ColumnColouring | bool:
+    """The greedy colouring of the pattern's columns, or False where it saves too few evaluations
+    (COLOURED_FRACTION)."""
+    import scipy.sparse  # here: the command line starts without scipy
+
     pattern = jac != 0.0
-    if pattern.mean() > SPARSE_FRACTION:
-        return False
     n = jac.shape[1]
+    incidence = scipy.sparse.csr_matrix(pattern, dtype=np.float64)
+    conflicts = (incidence.T @ incidence).tocsr()  # columns that share a row
     colour = np.full(n, -1)
-    used_rows: list[np.ndarray] = []
-    for c in range(n):
-        column = pattern[:, c]
-        for k, rows in enumerate(used_rows):
-            if not np.any(rows & column):
-                colour[c] = k
-                rows |= column
-                break
-        else:
-            colour[c] = len(used_rows)
-            used_rows.append(column.copy())
+    for c in range(n):  # first fit, in column order
+        taken = colour[conflicts.indices[conflicts.indptr[c] : conflicts.indptr[c + 1]]]
+        free = np.ones(taken.size + 1, dtype=bool)
+        free[taken[(taken >= 0) & (taken <= taken.size)]] = False
+        colour[c] = int(np.argmax(free))
+    count = int(colour.max()) + 1
+    if count > COLOURED_FRACTION * n:
+        return False
     rows, cols = np.nonzero(pattern)
-    return rows, cols, colour, len(used_rows)
+    return ColumnColouring(rows, cols, colour, count)
 
 
 @lru_cache(maxsize=32)
@@ -262,7 +300,7 @@ class TetherModel:
         )  # Pi_A Pi_C, kept finite when C_d = 0
         self.damping_coefficient = pi.Pi_d if self.options.damping else 0.0
         self.slack_width = pi.Pi_S * SLACK_STRAIN_WIDTH if self.allow_slack else 0.0  # tension units; 0: no ramp
-        self._colouring: tuple | bool | None = None  # found on the first Jacobian
+        self._colouring: ColumnColouring | bool | None = None  # found on the first Jacobian
         self.scaled_reel = self._check_reel()
         self.compiled_rhs = self._compile()
 
@@ -625,21 +663,22 @@ class TetherModel:
         """Exact d rhs / d xi by complex step (every operation of rhs is analytic); positions_only: its
         columns of the positions only (what Newton on the equilibrium needs).
 
-        Local stencils make the Jacobian sparse: its columns are then grouped so that no two in a
-        group share a row (greedy colouring of the sparsity pattern, found once per model at a
-        generic state), and one complex evaluation per group recovers them all.
+        Columns that share no row are grouped (greedy colouring of the sparsity pattern, found once per
+        model at a generic state), and one complex evaluation per group recovers them all: local
+        stencils need a few groups, a global stencil one per position column and a few for the
+        velocity columns (drag and Coriolis act on a node's own velocity).
         """
         columns = self.layout.position_slice.stop if positions_only else self.state_size
-        pattern = self.jacobian_pattern()
-        if pattern is None:
+        d = self.discretization
+        # a global stencil couples every position to every node: its position columns take one colour each
+        if (positions_only and d.stencil_size == d.nodes) or self.jacobian_pattern() is None:
             return self._dense_jacobian(state, columns)
-        rows, cols, colour, count = pattern
-        seeds = np.zeros((self.state_size, count))
-        seeds[np.arange(self.state_size), colour] = 1.0
-        compressed = np.imag(self.rhs(0.0, np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds))
-        jac = np.zeros((self.state_size, self.state_size))
-        jac[rows, cols] = compressed[rows, colour[cols]] / COMPLEX_STEP
-        return jac[:, :columns]
+        seeds, target, source = self._colouring.seeding(columns)
+        batch = np.asarray(state, dtype=complex)[:, None] + 1j * COMPLEX_STEP * seeds
+        compressed = np.imag(self.rhs(0.0, batch)).ravel()
+        jac = np.zeros(self.state_size * columns)
+        jac[target] = compressed[source] / COMPLEX_STEP
+        return jac.reshape(self.state_size, columns)
 
     def jacobian_pattern(self) -> tuple[Array, Array, Array, int] | None:
         """(rows, cols, colour of each column, number of colours) of the Jacobian's non-zeros, the column
@@ -649,13 +688,16 @@ class TetherModel:
             with _COLOURINGS_LOCK:
                 colouring = _COLOURINGS.get(key)
             if colouring is None:
-                colouring = _column_colouring(self._dense_jacobian(self._generic_state()))
+                generic = self._generic_state()
+                # a slack node would hide its tension's couplings: dense columns then, always exact
+                slack = np.any(self.slack_nodes(generic))
+                colouring = False if slack else _column_colouring(self._dense_jacobian(generic))
                 with _COLOURINGS_LOCK:
                     if len(_COLOURINGS) >= MAX_COLOURINGS:
                         _COLOURINGS.pop(next(iter(_COLOURINGS)))
                     _COLOURINGS[key] = colouring
             self._colouring = colouring
-        return None if self._colouring is False else self._colouring
+        return None if self._colouring is False else self._colouring.pattern
 
     def _sparsity_key(self) -> tuple:
         """What the Jacobian's sparsity pattern depends on: the grid and which terms are present."""
@@ -673,10 +715,12 @@ class TetherModel:
     def _generic_state(self) -> Array:
         """A state with no accidental zeros (a straight tether at rest hides the y and z couplings), taut
         everywhere: the disturbance is far below the strain of the 1 % stretch, which a slack node, whose
-        tension is a constant zero, would hide."""
+        tension is a constant zero, would hide (the strain it makes is bounded by its size times |D|_inf,
+        some 10^4 for a global stencil of 100 nodes)."""
         rng = np.random.default_rng(0)
         n = self.moving_nodes
-        state = 1e-6 * rng.standard_normal(self.state_size)
+        size = min(1e-6, 1e-5 / max(1.0, float(np.max(np.sum(np.abs(self.derivative_matrix), axis=1)))))
+        state = size * rng.standard_normal(self.state_size)
         state[:n] += self._s0_free * 1.01
         if self.reel is not None:
             state[-REEL_STATES:] += (1.0, 1e-3)
