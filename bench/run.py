@@ -117,7 +117,7 @@ REPEATS = 3
 #: Interleaved pairs of runs behind each ratio (paired_ratio).
 PAIRS = 7
 #: Pairs of the one-worker / two-worker maps (SPEEDUP_MAP x SPEEDUP_MAP points, N = 24) behind dask_speedup_2_workers.
-SPEEDUP_PAIRS = 3
+SPEEDUP_PAIRS = 5
 SPEEDUP_MAP = 30
 #: The integrator of the fast orbit row (orbit_fast_s).
 FAST_INTEGRATOR = "etd2"

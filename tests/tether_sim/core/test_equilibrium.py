@@ -91,6 +91,35 @@ def test_a_start_from_a_coarser_grid_finds_the_same_root_sooner(stencil, report)
     assert warm.iterations < cold.iterations
 
 
+@pytest.mark.parametrize(("mass_kg", "borrowed"), [(1030.0, True), (4000.0, False)], ids=["near", "far"])
+def test_a_neighbours_jacobian_starts_the_chord_steps_where_it_fits(mass_kg, borrowed, monkeypatch, report):
+    """solve_equilibrium(jacobian=): Newton's chord steps start from a nearby configuration's factored
+    Jacobian (a map's neighbour 3 % heavier: no Jacobian of its own is formed) or, where its first step
+    does not converge fast (4 times heavier), drop it and form their own; the root is the one a solve
+    without it finds, to Newton's tolerance.  A Jacobian of another grid is ignored.  The neighbour is
+    solved from its own neighbour, as in a map, so that its Jacobian was formed near its root."""
+    formed = []
+    original = TetherModel.jacobian
+    monkeypatch.setattr(TetherModel, "jacobian", lambda self, *a, **k: formed.append(1) or original(self, *a, **k))
+    start = solve_equilibrium(model(Discretization(24), subsatellite_mass_kg=990.0)).state
+    neighbour = solve_equilibrium(model(Discretization(24), subsatellite_mass_kg=1000.0), start)
+    target = model(Discretization(24), subsatellite_mass_kg=mass_kg)
+    formed.clear()
+    own = solve_equilibrium(target, neighbour.state)
+    own_count = len(formed)
+    formed.clear()
+    warm = solve_equilibrium(target, neighbour.state, jacobian=neighbour.newton_jacobian)
+    report(f"{mass_kg:g} kg from 1000 kg: {own_count} Jacobians formed without the neighbour's, {len(formed)} "
+           f"with it; positions differ by {np.max(np.abs(warm.state - own.state)):.1e} l0")  # fmt: skip
+    assert warm.residual <= max(RESIDUAL_TOLERANCE, FLOOR_FACTOR * warm.residual_floor)
+    assert np.max(np.abs(warm.state - own.state)) < 1e-8
+    assert (len(formed) == 0) == borrowed and len(formed) <= own_count
+    other = solve_equilibrium(model(Discretization(18), subsatellite_mass_kg=1000.0))
+    formed.clear()
+    solve_equilibrium(target, neighbour.state, jacobian=other.newton_jacobian)
+    assert len(formed) == own_count  # ignored
+
+
 def test_the_interpolated_guess_of_the_same_grid_is_the_state():
     grid = model(Discretization(12))
     eq = solve_equilibrium(grid)

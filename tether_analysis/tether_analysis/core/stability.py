@@ -23,7 +23,7 @@ import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from tether_sim.core import Equilibrium, TetherModel, solve_equilibrium
-from tether_sim.core.equilibrium import solve_started_from
+from tether_sim.core.equilibrium import FactoredJacobian, solve_started_from
 from tether_sim.core.model import SPARSE_FRACTION
 
 from .modes import ModeKind, Plane, classify_mode
@@ -54,8 +54,18 @@ INVERSE_ITERATIONS = 3
 DECOUPLING_TOLERANCE = 1e-13
 
 Method = Literal["dense", "shift-invert"]
-#: A configuration's model and its equilibrium state, as a start for a nearby one (analyse's neighbour).
-Neighbour = tuple[TetherModel, NDArray[np.float64]]
+
+
+@dataclass(frozen=True)
+class Neighbour:
+    """A configuration's model and equilibrium state, as a start for a nearby one (analyse's neighbour),
+    with the factored Jacobians its Newton ended with on the analysed grid and the resolution check's
+    coarse one (None where it had none): the nearby configuration's chord steps start from them."""
+
+    model: TetherModel
+    state: NDArray[np.float64]
+    jacobian: FactoredJacobian | None = None
+    coarse_jacobian: FactoredJacobian | None = None
 
 
 @dataclass(frozen=True)
@@ -94,6 +104,7 @@ class StabilityResult:
     max_real_unresolved_1_s: float  # over the rest of the computed spectrum (-inf if none)
     equilibrium: Equilibrium
     method: Method
+    coarse_equilibrium: Equilibrium | None = None  # the resolution check's grid's (dense, where it has one)
 
     def first(self, kind: ModeKind, plane: Plane = "in") -> Mode:
         """The lowest-frequency mode of a kind in a plane."""
@@ -120,23 +131,27 @@ def analyse(
     method "shift-invert": the `modes` eigenvalues nearest each dimensionless frequency in
     `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only.
     neighbour: the model and equilibrium state of a nearby configuration (the last point of a sweep);
-    Newton starts from it, interpolated, on the first grid it solves (the straight guess if that fails).
-    The equilibria are the same to Newton's tolerance whatever the start.
+    Newton starts from it, interpolated, on the first grid it solves (the straight guess if that fails),
+    and from its factored Jacobians on each grid.  The equilibria are the same to Newton's tolerance
+    whatever the start.
     plane: return the modes of this plane only ("in" or "out"; the verdict covers every block).
     """
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
-    def first_solve(grid: TetherModel) -> Equilibrium:
-        return solve_equilibrium(grid) if neighbour is None else solve_started_from(grid, *neighbour)
+    def first_solve(grid: TetherModel, jacobian: FactoredJacobian | None) -> Equilibrium:
+        if neighbour is None:
+            return solve_equilibrium(grid)
+        return solve_started_from(grid, neighbour.model, neighbour.state, jacobian)
 
     coarse_model = coarse_grid(model) if method == "dense" else None
-    coarse_state = None if coarse_model is None else first_solve(coarse_model).state
+    coarse_eq = None if coarse_model is None else first_solve(coarse_model, neighbour and neighbour.coarse_jacobian)
+    coarse_state = None if coarse_eq is None else coarse_eq.state
     if equilibrium is not None:
         eq = equilibrium
     elif coarse_model is not None:
-        eq = solve_started_from(model, coarse_model, coarse_state)
+        eq = solve_started_from(model, coarse_model, coarse_state, neighbour and neighbour.jacobian)
     else:
-        eq = first_solve(model)
+        eq = first_solve(model, neighbour and neighbour.jacobian)
     jac = model.jacobian(eq.state)
     blocks = plane_blocks(model, jac)
     coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
@@ -197,7 +212,7 @@ def analyse(
         )
         for i, v in zip(order, unit, strict=True)
     )
-    return StabilityResult(result_modes, bool(stable), max_real * w, max_unresolved * w, eq, method)
+    return StabilityResult(result_modes, bool(stable), max_real * w, max_unresolved * w, eq, method, coarse_eq)
 
 
 def plane_blocks(model: TetherModel, jac: NDArray[np.float64]) -> list[tuple[Plane, NDArray[np.int64] | None]]:

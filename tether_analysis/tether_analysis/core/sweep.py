@@ -149,13 +149,15 @@ def stability_point(
     config: RunConfig, modes: int = 1, neighbour: Neighbour | None = None
 ) -> tuple[Record, Neighbour | None]:
     """Equilibrium (eqs. 19-22), the first `modes` modes and the verdict (eqs. 23-24) of one point, and
-    the point's model and equilibrium state (None for a failed point), the next point's neighbour:
-    Newton's start (analyse)."""
+    the point's model, equilibrium state and Newton's Jacobians (None for a failed point), the next
+    point's neighbour: Newton's start (analyse)."""
     analysed = _analysed(config, modes, neighbour)
     if isinstance(analysed, dict):
         return analysed, None
     model, result = analysed
-    return _stability_record(result, config.discretization.nodes, modes), (model, result.equilibrium.state)
+    eq, coarse = result.equilibrium, result.coarse_equilibrium
+    neighbour = Neighbour(model, eq.state, eq.newton_jacobian, None if coarse is None else coarse.newton_jacobian)
+    return _stability_record(result, config.discretization.nodes, modes), neighbour
 
 
 def _next_nodes(nodes: int) -> int:

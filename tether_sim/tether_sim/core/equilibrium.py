@@ -16,8 +16,9 @@ the planar one.  It is solved on the planar model of the same options and embedd
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,13 +35,24 @@ FLOOR_FACTOR = 10.0
 #: ... but never above this (dimensionless acceleration; the balance it resolves is of order 1).
 FLOOR_CAP = 1e-4
 #: Newton keeps its factored Jacobian while each step takes the residual below this fraction of the last
-#: (from the straight guess at N = 12 to 60: 33 % fewer Jacobians for 40 % more right-hand sides, each some
-#: hundred times cheaper; from a close start, as in a stability map, 1.7 Jacobians a solve instead of 2.5).
-REUSE_CONTRACTION = 0.1
+#: (from the straight guess at N = 12 to 60: 42 % fewer Jacobians for 80 % more right-hand sides, each some
+#: hundred times cheaper, and at most 22 steps; along a stability map's mass axis, each point started from
+#: the one before and its Jacobians, 0.7 Jacobians a point where there were 2.3).
+REUSE_CONTRACTION = 0.3
 
 
 class EquilibriumError(RuntimeError):
     """Newton's method did not reach the residual tolerance."""
+
+
+class FactoredJacobian(NamedTuple):
+    """The LU factors (LAPACK getrf) of the acceleration-position Jacobian at an iterate, with the
+    Jacobian's infinity norm: what Newton's chord steps solve with, and a nearby configuration's Newton
+    can start from (solve_equilibrium's `jacobian`)."""
+
+    lu: NDArray[np.float64]
+    pivots: NDArray[np.int32]
+    norm: float
 
 
 @dataclass(frozen=True)
@@ -57,6 +69,8 @@ class Equilibrium:
     stretched_length: float  # l / l0
     length_m: float
     tension_scale_n: float
+    #: the factored Jacobian Newton took its last step with (an iterate near the root)
+    newton_jacobian: FactoredJacobian | None = field(default=None, compare=False, repr=False)
 
     @property
     def tip_x(self) -> float:
@@ -132,13 +146,16 @@ def _grid_interpolation(source: Discretization, target: Discretization, moving: 
     return matrix
 
 
-def solve_started_from(model: TetherModel, source: TetherModel, state: NDArray[np.float64]) -> Equilibrium:
+def solve_started_from(
+    model: TetherModel, source: TetherModel, state: NDArray[np.float64], jacobian: FactoredJacobian | None = None
+) -> Equilibrium:
     """solve_equilibrium of `model` started from another model's equilibrium `state` (a coarser grid's,
-    or a nearby configuration's), interpolated onto its nodes (interpolated_guess); from the straight
-    guess if Newton fails from there.  Either start gives the root to Newton's tolerance; from a close
-    one it takes fewer iterations."""
+    or a nearby configuration's), interpolated onto its nodes (interpolated_guess), and from `jacobian`
+    if given (a nearby configuration's on this grid); from the straight guess if Newton fails from
+    there.  Either start gives the root to Newton's tolerance; from a close one it takes fewer
+    iterations."""
     try:
-        return solve_equilibrium(model, interpolated_guess(model, source, state))
+        return solve_equilibrium(model, interpolated_guess(model, source, state), jacobian=jacobian)
     except EquilibriumError:
         return solve_equilibrium(model)
 
@@ -148,21 +165,25 @@ def solve_equilibrium(
     guess: NDArray[np.float64] | None = None,
     tolerance: float = RESIDUAL_TOLERANCE,
     max_iterations: int = 50,
+    jacobian: FactoredJacobian | None = None,
 ) -> Equilibrium:
     """Newton on the accelerations at rest; continuation in the drag if a direct solve fails.
 
     The iterates take the linear tension law for either sign (a slack ramp would stall Newton in
     compressed iterates); the solution must be taut, where the ramp is the identity and the two
-    laws give the same accelerations.
+    laws give the same accelerations.  jacobian: the first chord steps' (a nearby configuration's
+    newton_jacobian on the same grid; ignored on another); Newton refreshes it as it would its own.
     """
     if not model.options.planar:
-        return _in_plane(model, guess, tolerance, max_iterations)
+        return _in_plane(model, guess, tolerance, max_iterations, jacobian)
     start = straight_guess(model) if guess is None else np.asarray(guess, dtype=float)
     linear = replace(model, allow_slack=False) if model.allow_slack else model
+    if jacobian is not None and jacobian.lu.shape[0] != 2 * model.moving_nodes:
+        jacobian = None
     try:
-        state, residual, iterations, floor = _newton(linear, start, tolerance, max_iterations)
+        state, residual, iterations, floor, factored = _newton(linear, start, tolerance, max_iterations, jacobian)
     except EquilibriumError:
-        state, residual, iterations, floor = _drag_continuation(linear, start, tolerance, max_iterations)
+        state, residual, iterations, floor, factored = _drag_continuation(linear, start, tolerance, max_iterations)
     taut = linear.tension(state)
     if model.allow_slack and np.min(taut) < model.slack_width:
         node = int(np.argmin(taut)) + 1
@@ -179,6 +200,7 @@ def solve_equilibrium(
         stretched_length=model.stretched_length(state),
         length_m=model.parameters.length_m,
         tension_scale_n=model.parameters.tension_scale_n,
+        newton_jacobian=factored,
     )
 
 
@@ -188,7 +210,11 @@ def planar_twin(model: TetherModel) -> TetherModel:
 
 
 def _in_plane(
-    model: TetherModel, guess: NDArray[np.float64] | None, tolerance: float, max_iterations: int
+    model: TetherModel,
+    guess: NDArray[np.float64] | None,
+    tolerance: float,
+    max_iterations: int,
+    jacobian: FactoredJacobian | None,
 ) -> Equilibrium:
     """The 3-D model's equilibrium: the planar one with z = w = 0 (its guess's in-plane part, if given).
 
@@ -196,7 +222,7 @@ def _in_plane(
     agree with the planar model's to round-off, the out-of-plane ones vanish)."""
     planar = planar_twin(model)
     start = None if guess is None else np.asarray(guess, dtype=float)[model.layout.in_plane]
-    inner = solve_equilibrium(planar, start, tolerance, max_iterations)
+    inner = solve_equilibrium(planar, start, tolerance, max_iterations, jacobian)
     state = np.zeros(model.state_size)
     state[model.layout.in_plane] = inner.state
     accelerations = model.rhs(0.0, state)[model.layout.velocity_slice]
@@ -204,8 +230,12 @@ def _in_plane(
 
 
 def _newton(
-    model: TetherModel, start: NDArray[np.float64], tolerance: float, max_iterations: int
-) -> tuple[NDArray[np.float64], float, int, float]:
+    model: TetherModel,
+    start: NDArray[np.float64],
+    tolerance: float,
+    max_iterations: int,
+    factored: FactoredJacobian | None = None,
+) -> tuple[NDArray[np.float64], float, int, float, FactoredJacobian]:
     """Newton with a backtracking line search, to the residual tolerance or, after a first step, to within
     FLOOR_FACTOR of the round-off floor where no step can do much better (a Newton step, a chord step
     that no longer divides the residual by 1 / REUSE_CONTRACTION, a line search that finds no lower
@@ -214,7 +244,9 @@ def _newton(
     A factored Jacobian is kept while each step divides the residual by at least 1 / REUSE_CONTRACTION
     (a chord step costs one right-hand side and two triangular solves, the Jacobian some hundred); it is
     refreshed after a step that falls short of that and before a step that fails the line search is
-    retried.  Newton gives up where a step with a fresh Jacobian fails it."""
+    retried.  Newton gives up where a step with a fresh Jacobian fails it.  factored: a nearby
+    configuration's Jacobian to start with, kept if its first step converges that fast (else that step
+    is dropped and Newton starts over with its own); the one of the last step is returned with the root."""
     from scipy.linalg.lapack import dgetrf, dgetrs  # here: the command line starts without scipy
 
     n2 = 2 * model.moving_nodes
@@ -225,7 +257,7 @@ def _newton(
         return model.rhs(0.0, s)[n2:]
 
     def floor_at(s: NDArray[np.float64]) -> float:
-        return residual_floor(jacobian_norm, s[:n2])
+        return residual_floor(factored.norm, s[:n2])
 
     def excused(s: NDArray[np.float64]) -> float:
         # the floor only excuses round-off: it grows with a diverging iterate, so it is capped
@@ -233,18 +265,17 @@ def _newton(
 
     r = residual_of(state)
     norm = float(np.max(np.abs(r)))
-    factored = None  # the LU of the Jacobian at an earlier iterate and its pivots; None: form it at this one
-    iteration = 0
+    iteration = 0  # factored: the Jacobian at an earlier iterate (or a neighbour's); None: form it at this one
+    borrowed = factored is not None  # a neighbour's, not yet taken a step with
     while iteration < max_iterations and math.isfinite(norm):
         fresh = factored is None
         if fresh:
             jac = model.jacobian(state, positions_only=True)[n2:]
-            jacobian_norm = float(np.max(np.sum(np.abs(jac), axis=1)))
             lu, pivots, info = dgetrf(jac)
             if info != 0 or not np.all(np.isfinite(lu)):
                 break  # singular
-            factored = (lu, pivots)
-        step = dgetrs(*factored, -r)[0]
+            factored = FactoredJacobian(lu, pivots, float(np.max(np.sum(np.abs(jac), axis=1))))
+        step = dgetrs(factored.lu, factored.pivots, -r)[0]
         lam = 1.0
         while lam > 1e-4:
             trial = state.copy()
@@ -256,16 +287,20 @@ def _newton(
             lam *= 0.5
         else:  # no step lowers the residual
             if iteration and norm <= excused(state):
-                return state, norm, iteration, floor_at(state)
+                return state, norm, iteration, floor_at(state), factored
             if fresh:
                 break
             factored = None  # a stale Jacobian: this iterate again with a fresh one
             continue
-        iteration += 1
         contracted = trial_norm <= REUSE_CONTRACTION * norm
+        if borrowed and not fresh and not contracted:  # a neighbour's that does not fit: start over without it
+            factored, borrowed = None, False
+            continue
+        borrowed = False
+        iteration += 1
         state, r, norm = trial, r_trial, trial_norm
         if norm <= tolerance or ((fresh or not contracted) and norm <= excused(state)):
-            return state, norm, iteration, floor_at(state)
+            return state, norm, iteration, floor_at(state), factored
         if not contracted:
             factored = None
     raise EquilibriumError(f"equilibrium: Newton stopped at residual {norm:.3e} (tolerance {tolerance:.1e})")
@@ -279,7 +314,7 @@ def residual_floor(jacobian_norm: float, positions: NDArray[np.float64]) -> floa
 
 def _drag_continuation(
     model: TetherModel, start: NDArray[np.float64], tolerance: float, max_iterations: int
-) -> tuple[NDArray[np.float64], float, int, float]:
+) -> tuple[NDArray[np.float64], float, int, float, FactoredJacobian]:
     p = model.parameters
     state, total = start, 0
     for scale in (0.0, 0.25, 0.5, 0.75, 1.0):
@@ -290,6 +325,6 @@ def _drag_continuation(
                 subsatellite_drag_coefficient=scale * p.subsatellite_drag_coefficient,
             ),
         )
-        state, residual, iterations, floor = _newton(scaled, state, tolerance, max_iterations)
+        state, residual, iterations, floor, factored = _newton(scaled, state, tolerance, max_iterations)
         total += iterations
-    return state, residual, total, floor
+    return state, residual, total, floor, factored
