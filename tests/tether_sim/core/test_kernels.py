@@ -172,8 +172,11 @@ def test_dopri5_loop_follows_the_python_steps():
     compiled, reference = pair(Discretization(20), damping_kg_s=0.0)
     y0 = Perturbation(tip_velocity_m_s=(0.0, 0.1)).apply(reference, solve_equilibrium(reference).state)
     f0 = reference.rhs(0.0, y0)
-    python = dormand_prince._attempt_numpy(lambda y: reference.rhs(0.0, y), y0, f0, 1e-3, 1e-9, 1e-11)
-    loops = dormand_prince._attempt_compiled(compiled.compiled_rhs.data, y0, f0, 1e-3, 1e-9, 1e-11)
+    # a step inside the stability region (h rho(J) = 0.9): at its edge (h = 1e-3, h rho = 3.1) the stages
+    # amplify the two paths' round-off by their own growth, ten times over for some equilibria
+    h = 3e-4
+    python = dormand_prince._attempt_numpy(lambda y: reference.rhs(0.0, y), y0, f0, h, 1e-9, 1e-11)
+    loops = dormand_prince._attempt_compiled(compiled.compiled_rhs.data, y0, f0, h, 1e-9, 1e-11)
     # the new state to round-off of its O(1) components; the slope there to round-off of the
     # elastic terms it sums (|D| tau, which near the equilibrium exceed the sum by 1e4); the error
     # estimate, a norm of stage differences, to 1e-6

@@ -71,6 +71,7 @@ from ..recording.bag import (
 )
 from ..recording.scene import tether_scene
 from . import params
+from .serving import exit_now
 from .signals import StopRequest, install_stop_handlers
 
 NODE_NAME = "tether_record"
@@ -357,7 +358,10 @@ def main(args: list[str] | None = None, stop: StopRequest | None = None) -> None
         rclpy.try_shutdown()
     if error is not None:
         print(f"record: error: {error}", file=sys.stderr, flush=True)
-        raise SystemExit(2)
+        # everything is written or was never opened: exit without finalizing the interpreter, which would
+        # tear down what a refused start left half-built (its DDS participant among it) and once, under
+        # a loaded machine, hung there with the error line printed
+        exit_now(2)
 
 
 if __name__ == "__main__":
