@@ -90,11 +90,12 @@ REEL_COMMAND = {"mode": "tension", "value": 350.0, "max_rate_m_s": 2.5, "max_ten
 @pytest.fixture(scope="module")
 def run_bag(tmp_path_factory, ros_domain_id):
     """sim + analysis + recorder as processes (the test kit's Suite, as `tether demo` starts them), a
-    reel command, one stability query, a few spectra of y_l; the recorder stopped with SIGINT. The bag
-    folder."""
+    reel command, one stability query, a few spectra of y_l, all of them in the recorder's count (its
+    status line: the analysis node's publishers may be discovered by the recorder after the client on a
+    loaded machine); the recorder stopped with SIGINT. The bag folder."""
     with Graph() as graph, Suite(
         graph,
-        record={"chunk_size": 16384},
+        record={"chunk_size": 16384, "status_period_s": 0.2},
         bag_dir=tmp_path_factory.mktemp("run"),
         analysis={"window_samples": 64, "sample_interval_s": 10.0, "spectrum_rate_hz": 4.0},
         sim={"rate_factor": 500.0, "publish_rate_hz": 20.0},
@@ -107,6 +108,8 @@ def run_bag(tmp_path_factory, ros_domain_id):
         suite.wait(
             lambda: sum(m.signal == "y_l" for m in suite.spectra) >= 3 and suite.reports, "spectra of y_l and a report"
         )
+        analysed = (f"/{names.SPECTRUM_TOPIC}=", f"/{names.STABILITY_TOPIC}=")
+        suite.recorder.wait_line(lambda line: all(t in line for t in analysed), "spectra and a report recorded")
         return suite.stop_recording()
 
 
