@@ -143,15 +143,17 @@ def analyse(
             return solve_equilibrium(grid)
         return solve_started_from(grid, neighbour.model, neighbour.state, jacobian)
 
+    fine_jacobian = None if neighbour is None else neighbour.jacobian
+    coarse_jacobian = None if neighbour is None else neighbour.coarse_jacobian
     coarse_model = coarse_grid(model) if method == "dense" else None
-    coarse_eq = None if coarse_model is None else first_solve(coarse_model, neighbour and neighbour.coarse_jacobian)
+    coarse_eq = None if coarse_model is None else first_solve(coarse_model, coarse_jacobian)
     coarse_state = None if coarse_eq is None else coarse_eq.state
     if equilibrium is not None:
         eq = equilibrium
     elif coarse_model is not None:
-        eq = solve_started_from(model, coarse_model, coarse_state, neighbour and neighbour.jacobian)
+        eq = solve_started_from(model, coarse_model, coarse_state, fine_jacobian)
     else:
-        eq = first_solve(model, neighbour and neighbour.jacobian)
+        eq = first_solve(model, fine_jacobian)
     jac = model.jacobian(eq.state)
     blocks = plane_blocks(model, jac)
     coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
