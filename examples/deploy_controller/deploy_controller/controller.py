@@ -13,12 +13,14 @@ s, > 0; tau >= V_max / a keeps the approach within the deployer's acceleration a
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from tether_msgs.msg import ReelCommand, TetherState
 
@@ -64,8 +66,18 @@ class DeployController(Node):
         self.commands.publish(command)
 
 
+#: Longest wait for work before the spin loop looks at the stop request again.
+SPIN_TIMEOUT_S = 0.1
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
+    # SIGINT and SIGTERM stop the spin loop, which then shuts rclpy down: rclpy's own handler shuts the
+    # context down under a spinning executor, which can then fail to take a message (a RuntimeError
+    # instead of a clean exit, seen on a loaded machine)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = DeployController()
     except ValueError as error:
@@ -73,9 +85,8 @@ def main(args: list[str] | None = None) -> None:
         rclpy.try_shutdown()
         raise SystemExit(2) from None
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set() and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=SPIN_TIMEOUT_S)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
