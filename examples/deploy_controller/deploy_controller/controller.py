@@ -18,6 +18,7 @@ import sys
 import threading
 
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -84,10 +85,13 @@ def main(args: list[str] | None = None) -> None:
         print(f"deploy_controller: error: {error}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         raise SystemExit(2) from None
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=SPIN_TIMEOUT_S)
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     finally:
+        executor.shutdown(timeout_sec=0.0)
         node.destroy_node()
         rclpy.try_shutdown()
 

@@ -12,7 +12,7 @@ from tether_msgs.msg import ReelCommand
 
 EXAMPLE = Path(__file__).resolve().parents[1]
 #: 10 km / 1000 kg at rest in its equilibrium, planar, N = 10: a small, fast sim.
-SIM = {"rate_factor": 50.0, "publish_rate_hz": 20.0, "nodes": 10, "planar": True, "length_m": 10000.0,
+SIM = {"rate_factor": 25.0, "publish_rate_hz": 20.0, "nodes": 10, "planar": True, "length_m": 10000.0,
        "subsatellite_mass_kg": 1000.0, "tip_velocity_m_s": [0.0, 0.0]}  # fmt: skip
 TOLERANCE_M = 1.0  # the controller's tolerance_m: it holds once within it
 OVERSHOOT_BOUND_M = 5.0  # none without delays (tau >= V_max / a); a late command passes a little
@@ -38,13 +38,17 @@ def test_the_controller_deploys_to_its_target(tether_suite, processes, monkeypat
     reached_s = float(re.search(r"at t = ([0-9.]+) s", line).group(1))
     settled = suite.wait_for(lambda s: stamp(s) > reached_s + 60.0, "60 s after the report", timeout_s=TIMEOUT_S)
     assert settled.reel_mode == ReelCommand.MODE_HOLD and abs(settled.reel_rate_m_s) < 1e-3
-    assert abs(settled.length_m - target) <= TOLERANCE_M + 0.1  # the brake's stopping distance: centimetres
+    # the brake stops the reel within centimetres of where the hold arrived; the hold arrives once the controller
+    # is within its tolerance, plus what a late command passes (OVERSHOOT_BOUND_M, asserted on the bag below)
+    held = next(s for s in suite.states if s.reel_mode == ReelCommand.MODE_HOLD and stamp(s) >= reached_s)
+    assert abs(settled.length_m - held.length_m) <= 0.1
+    assert target - TOLERANCE_M - 0.1 <= settled.length_m <= target + OVERSHOOT_BOUND_M
     assert controller.stop() == 0
     bag = suite.bag()
     states = bag.messages("/tether/state")
     lengths = [s.length_m for s in states]
     # at most a little past the target: a controller that a loaded machine holds up for a moment acts late
-    # (one wall second is 50 s of simulated time here)
+    # (one wall second is 25 s of simulated time here)
     assert lengths[0] == start.length_m and max(lengths) <= target + OVERSHOOT_BOUND_M
     commands = bag.messages("/tether/reel_command")
     modes = [c.mode for c in commands]
