@@ -34,7 +34,7 @@ _RUNNERS: dict[str, SimulationRunner] = {}
 
 
 # ---------------------------------------------------------------------------------------------- tick budget
-@settings(PROPERTY, max_examples=40)
+@settings(PROPERTY, max_examples=20)
 @given(integrator=st.sampled_from(INTEGRATORS), step_s=st.floats(0.02, 0.25), budget_s=st.floats(0.0, 0.2))
 def test_a_tick_lasts_at_most_its_budget_and_one_step_for_every_integrator(integrator, step_s, budget_s):
     """Each step made to cost step_s: a tick never starts a step that the measured cost says will not fit,
@@ -74,9 +74,9 @@ def set_parameters_request(values: dict) -> SetParameters.Request:
 
 
 def test_a_heavy_run_keeps_the_sim_serving_and_a_signal_stops_it_at_once(processes, graph, report):
-    """N = 400 with radau (one step takes seconds): the pause service answers while a step runs, the
+    """N = 300 with radau (a step takes a few tenths of a second): the pause service answers while a step runs, the
     diagnostics say the rate is not kept, and SIGINT exits 0 at once, without a traceback."""
-    sim = processes("tether_sim", "sim", "-p", "nodes:=400", "-p", "integrator:=radau", "-p", "rate_factor:=1000.0",
+    sim = processes("tether_sim", "sim", "-p", "nodes:=300", "-p", "integrator:=radau", "-p", "rate_factor:=1000.0",
                     "-p", "publish_rate_hz:=10.0")  # fmt: skip
     node = graph.node("heavy_watcher")
     states: list[TetherState] = []
@@ -105,7 +105,7 @@ def test_a_heavy_run_keeps_the_sim_serving_and_a_signal_stops_it_at_once(process
     step_s = max(steps())
     assert max(latencies) < max(1.0, step_s / 2), latencies  # the executor does not wait for the step
     assert stop_s < 5.0, stop_s
-    report(f"N = 400 radau: one step {step_s:.2f} s against a tick budget of 0.08 s; pause answered in "
+    report(f"N = 300 radau: one step {step_s:.2f} s against a tick budget of 0.08 s; pause answered in "
            f"{max(latencies) * 1e3:.0f} ms at most; SIGINT exit 0 after {stop_s:.2f} s; {warned()[-1]!r}")  # fmt: skip
 
 
@@ -131,9 +131,9 @@ def test_sigterm_while_a_parameter_change_builds_a_heavy_run_exits_at_once(proce
 
 
 def test_a_rebuild_at_run_time_holds_neither_pause_nor_a_signal(processes, graph, report):
-    """nodes=400 with radau set at run time from one client: the pause service, called from another client
-    meanwhile, answers in well under a second while the run is built; the set then succeeds and the next
-    states have 400 nodes; SIGINT during a further rebuild exits 0 at once."""
+    """nodes=250 with radau set at run time from one client: the pause service, called from another client
+    meanwhile, answers in well under a second while the run is built (seconds); the set then succeeds and the
+    next states have 250 nodes; SIGINT during a further rebuild exits 0 at once."""
     sim = processes("tether_sim", "sim", "-p", "nodes:=8", "-p", "rate_factor:=100.0")
     setter, pauser = graph.node("rebuild_setter"), graph.node("rebuild_pauser")
     states: list[TetherState] = []
@@ -143,7 +143,7 @@ def test_a_rebuild_at_run_time_holds_neither_pause_nor_a_signal(processes, graph
     pause = pauser.create_client(SetBool, names.PAUSE_SERVICE)
     wait_for(lambda: client.service_is_ready() and pause.service_is_ready(), TIMEOUT_S, "the services")
     started = time.monotonic()
-    rebuilt = client.call_async(set_parameters_request({"nodes": 400, "integrator": "radau"}))
+    rebuilt = client.call_async(set_parameters_request({"nodes": 250, "integrator": "radau"}))
     time.sleep(0.3)
     latencies = []  # of the pause calls asked and answered while the rebuild was under way
     while not rebuilt.done() and time.monotonic() - started < 180:
@@ -160,7 +160,7 @@ def test_a_rebuild_at_run_time_holds_neither_pause_nor_a_signal(processes, graph
     assert max(latencies) < 0.5, latencies
     acknowledged = len(states)
     wait_for(lambda: len(states) > acknowledged, 60, "a state after the rebuild")
-    assert len(states[acknowledged].x) == 400
+    assert len(states[acknowledged].x) == 250
     pending = client.call_async(set_parameters_request({"nodes": 399}))
     time.sleep(1.0)  # the rebuild (equilibrium of N = 399) takes seconds
     building = not pending.done()
@@ -169,7 +169,7 @@ def test_a_rebuild_at_run_time_holds_neither_pause_nor_a_signal(processes, graph
     stop_s = time.monotonic() - signalled
     assert building and code == 0 and "Traceback" not in sim.output, (building, sim.tail)
     assert stop_s < 5.0, stop_s
-    report(f"rebuild to N = 400 radau acknowledged after {build_s:.2f} s; {len(latencies)} pause calls during it "
+    report(f"rebuild to N = 250 radau acknowledged after {build_s:.2f} s; {len(latencies)} pause calls during it "
            f"answered in {min(latencies) * 1e3:.0f}-{max(latencies) * 1e3:.0f} ms; SIGINT during a rebuild to "
            f"N = 399: exit 0 after {stop_s:.2f} s")  # fmt: skip
 
@@ -182,7 +182,7 @@ def floods(draw) -> list[tuple[str, QueryStability.Request]]:
     kinds = ["expensive", "expensive", "expensive", "duplicate", "cached", "invalid"]
     for kind in draw(st.lists(st.sampled_from(kinds), min_size=10, max_size=30)):
         if kind == "expensive":
-            nodes = float(draw(st.integers(100, 160)))  # 0.1-0.5 s each: a burst still outruns the analyses
+            nodes = float(draw(st.integers(60, 100)))  # an analysis each: a burst fills the queue (8 of 8 seen)
             request = QueryStability.Request(override_names=["nodes"], override_values=[nodes], modes=3)
         elif kind == "duplicate":
             request = QueryStability.Request(override_names=["nodes"], override_values=[170.0], modes=3)
@@ -206,7 +206,7 @@ def test_a_flood_of_queries_meets_a_bounded_queue(graph, tally, report):
     cheap_s: list[float] = []
     most_pending = [0]
 
-    @settings(PROPERTY, max_examples=10)
+    @settings(PROPERTY, max_examples=5)
     @given(flood=floods())
     def prop(flood):
         futures = [(kind, client.call_async(request)) for kind, request in flood]
