@@ -138,6 +138,7 @@ def analyse(
     """
     if method not in ("dense", "shift-invert"):
         raise ValueError(f"method: unknown '{method}' (dense or shift-invert)")
+
     def first_solve(grid: TetherModel, jacobian: FactoredJacobian | None) -> Equilibrium:
         if neighbour is None:
             return solve_equilibrium(grid)
