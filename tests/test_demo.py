@@ -32,13 +32,14 @@ def demo(tmp_path_factory):
 
 def test_demo_verdict_matches_offline_eigen(demo):
     offline = subprocess.run(
-        [TETHER, "eigen", "--length-km", "80", "--mass-kg", "1000", "--nodes", "16", "--modes", "10", "--json"],
+        [TETHER, "eigen", "--length-km", "80", "--mass-kg", "1000", "--modes", "10", "--json"],
         capture_output=True,
         text=True,
         timeout=120,
-    )  # the scenario's discretization: 16 global Chebyshev nodes
+    )  # the scenario's stencil and nodes (16 global Chebyshev nodes), N as --nodes auto chooses it
     expected = json.loads(offline.stdout)
     assert demo["stable"] == expected["stable"] is False
+    assert demo["verdict"] == expected["verdict"] == "unstable" and demo["nodes"] == expected["nodes"]
     assert [m["kind"] for m in demo["modes"]] == [m["kind"] for m in expected["modes"]]
     for ours, theirs in zip(demo["modes"], expected["modes"], strict=True):
         assert ours["imag"] == pytest.approx(theirs["imag"], rel=1e-9)

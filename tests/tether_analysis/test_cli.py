@@ -11,7 +11,10 @@ import pytest
 from PIL import Image
 
 from tether_analysis.cli import main as tether_main
-from tether_analysis.core.stability import STABILITY_TOLERANCE
+
+#: A map point's Newton starts from its neighbour's equilibrium, `tether eigen`'s from the straight guess: the
+#: same root to Newton's tolerance, the first mode's real part to this fraction of |lambda|.
+ROUND_OFF = 1e-10
 
 TETHER = str(Path(sys.executable).with_name("tether"))
 
@@ -112,9 +115,10 @@ def test_eigen_json_contract():
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
     assert isinstance(data["stable"], bool) and data["stable"] is False  # Table 3: 80 km / 1000 kg grows
+    assert data["verdict"] == "unstable" and data["nodes"] == 16  # --nodes auto: resolved on its first grid
     assert len(data["modes"]) == 5
     for mode in data["modes"]:
-        assert set(mode) == {"real", "imag", "kind", "plane"}
+        assert set(mode) == {"real", "imag", "kind", "plane", "resolved"}
         assert mode["kind"] in ("pendular", "longitudinal", "transverse") and mode["plane"] in ("in", "out")
     imags = [m["imag"] for m in data["modes"]]
     assert imags == sorted(imags) and imags[0] >= 0
@@ -131,10 +135,13 @@ def test_eigen_human_output_and_bad_modes(tmp_path):
 
 
 def test_eigen_says_when_it_lists_fewer_modes_than_asked():
-    absurd = run("eigen", "--modes", "100000", "--json")
+    absurd = run("eigen", "--modes", "100000", "--json", "--nodes", "20")
     assert absurd.returncode == 2 and absurd.stdout == ""
     assert absurd.stderr.strip() == "tether: error: --modes: this model has at most 114 modes (N = 20), got 100000"
-    fewer = run("eigen", "--modes", "100", "--json")
+    auto = run("eigen", "--modes", "100000", "--json")
+    assert auto.returncode == 2 and auto.stderr.strip() == (
+        "tether: error: --modes: this model has at most 690 modes (N = 116, the most --nodes auto takes), got 100000")
+    fewer = run("eigen", "--modes", "100", "--json", "--nodes", "20")
     assert fewer.returncode == 0, fewer.stderr
     listed = len(json.loads(fewer.stdout)["modes"])  # stdout stays the JSON contract
     assert listed < 100
@@ -142,7 +149,7 @@ def test_eigen_says_when_it_lists_fewer_modes_than_asked():
         fewer.stderr.strip() == f"tether eigen: note: --modes 100: the model has {listed} modes (N = 20; more "
         "nodes give more), all listed"
     )
-    exact = run("eigen", "--modes", str(listed), "--json")
+    exact = run("eigen", "--modes", str(listed), "--json", "--nodes", "20")
     assert exact.returncode == 0 and exact.stderr == ""
 
 
@@ -356,7 +363,7 @@ def test_solar_table_prints_every_case_in_every_atmosphere(capsys):
 def test_a_map_over_f107_is_the_single_nrlmsis_analyses(capsys, tmp_path):
     """tether map --f107 A,B with nrlmsis: each point's first in-plane mode is `tether eigen`'s there, to
     the equilibrium's tolerance (a map point's Newton starts from its neighbour's equilibrium: the real
-    parts agree within the verdict's round-off, STABILITY_TOLERANCE |lambda|)."""
+    parts agree to ROUND_OFF |lambda|)."""
     import xarray as xr
 
     store = tmp_path / "map.zarr"
@@ -371,7 +378,7 @@ def test_a_map_over_f107_is_the_single_nrlmsis_analyses(capsys, tmp_path):
         code, out, err = in_process(capsys, "eigen", *point, "--nodes", "8", "--modes", "4", "--json")
         assert code == 0, err
         first = next(mode for mode in json.loads(out)["modes"] if mode["plane"] == "in")
-        assert abs(real - first["real"]) <= STABILITY_TOLERANCE * abs(complex(first["real"], first["imag"])), (
+        assert abs(real - first["real"]) <= ROUND_OFF * abs(complex(first["real"], first["imag"])), (
             length, f107)  # fmt: skip
     assert len(set(points["first_real_1_s"].values[:2])) == 2  # F10.7 changes the growth rate
 
@@ -403,3 +410,55 @@ def test_demo_text_lists_each_mode_with_its_plane():
     assert header.split()[:6] == ["mode", "n", "[1/s]", "phi", "[rad/s]", "plane"]
     assert inner.split()[3:5] == ["in", "pendular"] and inner.endswith("2.0300e-03 rad/s")
     assert outer.split()[3:5] == ["out", "pendular"] and outer.endswith("none within 2 bins")
+
+
+def test_every_output_of_a_map_gives_the_same_verdicts(capsys, tmp_path):
+    """A map in a dense atmosphere at N = 16, where growing modes fail the resolution check (the former
+    summary, store and first-mode sign disagreed: 361, 350 and 401 unstable points of one 25 x 25 map): the
+    printed counts, the store's `verdict` (with its flag meanings), the CSV's verdict column, the plot's
+    unresolved markers and `tether eigen --nodes 16` at each point say the same."""
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    from tether_analysis.core import VERDICTS
+    from tether_analysis.paper import figures
+
+    store, csv = tmp_path / "map.zarr", tmp_path / "map.csv"
+    flags = ["--altitude-km", "220", "--atmosphere", "nrlmsis", "--f107", "65", "--f107a", "65", "--ap", "0",
+             "--nodes", "16"]  # fmt: skip
+    grid = ["--length-km", "60:130:3", "--mass-kg", "250,1000"]
+    marked = []
+    original = figures._mark_unresolved
+
+    def spy(ax, x, y, verdict):
+        marked.append(int(np.sum(verdict == VERDICTS.index("unresolved"))))
+        original(ax, x, y, verdict)
+
+    figures._mark_unresolved = spy
+    try:
+        code, out, err = in_process(capsys, "map", *grid, *flags, "--jobs", "1", "--out", str(store),
+                                    "--plot", str(tmp_path / "map.png"))  # fmt: skip
+    finally:
+        figures._mark_unresolved = original
+        plt.close("all")
+    assert code == 0, err
+    points = xr.open_zarr(store)
+    verdicts = [VERDICTS[v] for v in points["verdict"].values]
+    assert points["verdict"].attrs["flag_meanings"] == "stable unstable unresolved"
+    assert points["verdict"].attrs["flag_values"] == [0, 1, 2]
+    counts = {v: verdicts.count(v) for v in VERDICTS}
+    assert f"6 points, {counts['unstable']} unstable, {counts['unresolved']} unresolved, 0 failed" in out, out
+    assert counts["unresolved"] > 0 and marked == [counts["unresolved"]]
+    assert list(points["stable"].values) == [int(v == "stable") for v in verdicts]
+    assert np.all(points["nodes_used"].values == 16)
+    code, _, err = in_process(capsys, "map", *grid, *flags, "--jobs", "1", "--out", str(csv))
+    assert code == 0, err
+    assert [VERDICTS[int(v)] for v in np.genfromtxt(csv, delimiter=",", names=True)["verdict"]] == verdicts
+    for length, mass, verdict in zip(points["length_km"].values, points["mass_kg"].values, verdicts, strict=True):
+        code, out, err = in_process(capsys, "eigen", "--length-km", f"{length:g}", "--mass-kg", f"{mass:g}", *flags,
+                                    "--damping", "0", "--modes", "2", "--json")  # fmt: skip
+        assert code == 0, err
+        answer = json.loads(out)
+        assert answer["verdict"] == verdict and answer["stable"] == (verdict == "stable"), (length, mass)
+        if any(m["real"] > 0 for m in answer["modes"]):
+            assert verdict != "stable"

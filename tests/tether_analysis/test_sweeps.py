@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from tether_analysis.cli import main as tether_main
-from tether_analysis.core.stability import STABILITY_TOLERANCE, analyse
+from tether_analysis.core.stability import VERDICTS, analyse
 from tether_analysis.core.sweep import CONVERGENCE_TOLERANCE, STATUSES, coarse_nodes
 from tether_analysis.sweeps import Axis, Design, Range, SweepStore, Work, as_grid, run_sweep, stability_map
 from tether_analysis.sweeps.design import BLOCK
@@ -36,6 +36,10 @@ from tether_sim.core import Discretization, ModelOptions, TetherModel, TetherPar
 NODES = 8
 LENGTHS_KM = (30.0, 60.0, 90.0)
 MASSES_KG = (250.0, 1000.0)
+
+#: A map point's Newton starts from its neighbour's equilibrium: its real parts agree with a lone analysis's
+#: to this fraction of |lambda|.
+ROUND_OFF = 1e-10
 
 
 def base(**values) -> dict:
@@ -137,10 +141,10 @@ def test_engines_agree_bit_for_bit(tmp_path, local_client, external):
     previous = stability_map(LENGTHS_KM, MASSES_KG, discretization=Discretization(NODES), jobs=1)
     p = previous.parameters
     rows = [(l0, m, l0 / p.orbit_radius_m, p.linear_density_kg_m * p.orbit_radius_m / m, previous.first_real_1_s[i, j],
-             previous.first_imag_rad_s[i, j], previous.max_real_1_s[i, j])
+             previous.first_imag_rad_s[i, j], previous.max_real_1_s[i, j], previous.verdict[i, j])
             for i, l0 in enumerate(np.array(LENGTHS_KM) * 1e3) for j, m in enumerate(MASSES_KG)]  # fmt: skip
     stream = io.BytesIO()
-    header = "length_m,mass_kg,inv_Pi_l,Pi_M_Pi_l,first_real_1_s,first_imag_rad_s,max_real_1_s"
+    header = "length_m,mass_kg,inv_Pi_l,Pi_M_Pi_l,first_real_1_s,first_imag_rad_s,max_real_1_s,verdict"
     np.savetxt(stream, np.array(rows), delimiter=",", header=header, comments="", fmt="%.8g")
     assert texts["in-process"] == stream.getvalue()
 
@@ -152,8 +156,8 @@ def test_stability_map_is_the_same_in_process_and_on_a_local_cluster(planar, loc
     first in-plane mode (3-D: of the first four modes), to the equilibrium's tolerance: a map point's
     Newton starts from its neighbour's equilibrium, a lone analysis from the straight guess, and the two
     roots differ within Newton's residual tolerance.  That moves a frequency by about 1e-8 of itself and
-    a real part by about 1e-12 |lambda|; the bounds are 1e-7 and 1e-10 |lambda| (the verdict's round-off,
-    STABILITY_TOLERANCE)."""
+    a real part by about 1e-12 |lambda|; the bounds are 1e-7 and ROUND_OFF |lambda|.  The verdicts are the
+    same."""
     options = ModelOptions(planar=planar)
     cluster = {"engine": DaskEngine(local_client, "local")} if planar else {"jobs": 2}
     maps = [stability_map(LENGTHS_KM, MASSES_KG, discretization=Discretization(NODES), options=options, **engine)
@@ -167,8 +171,9 @@ def test_stability_map_is_the_same_in_process_and_on_a_local_cluster(planar, loc
             first = next(mode for mode in result.modes if mode.plane == "in")
             size = abs(complex(first.real_1_s, first.imag_rad_s))
             assert maps[0].first_imag_rad_s[i, j] == pytest.approx(first.imag_rad_s, rel=1e-7)
-            assert abs(maps[0].first_real_1_s[i, j] - first.real_1_s) <= STABILITY_TOLERANCE * size
-            assert abs(maps[0].max_real_1_s[i, j] - result.max_real_1_s) <= STABILITY_TOLERANCE * size
+            assert abs(maps[0].first_real_1_s[i, j] - first.real_1_s) <= ROUND_OFF * size
+            assert abs(maps[0].max_real_1_s[i, j] - result.max_real_1_s) <= ROUND_OFF * size
+            assert VERDICTS[maps[0].verdict[i, j]] == result.verdict
     assert np.array_equal(maps[0].lengths_m, np.array(LENGTHS_KM) * 1e3)
     with pytest.raises(ValueError, match="length_m"):
         stability_map([-1.0], [1000.0], jobs=1)
@@ -334,17 +339,20 @@ def test_samples_cover_their_ranges():
 
 
 def test_converged_points_meet_the_resolution_check():
-    """The N chosen per point is the first whose first-mode real part agrees with 3N/4's to 1 %."""
+    """The N chosen per point is the first whose first-mode real part agrees with 3N/4's to 1 % and whose
+    verdict is resolved."""
     work = Work("converged", base(nodes=8), ("length_km",), max_nodes=40)
     store = SweepStore(work, Design("grid", axes=(Axis("length_km", (40.0, 95.0)),)))
     run_sweep(store, InProcess())
     assert np.all(store.status == 0)
-    for k, nodes in enumerate(store.columns["nodes"]):
+    for k, nodes in enumerate(store.columns["nodes_used"]):
         check = Work("stability", base(nodes=int(nodes), length_m=store.parameters[k, 0] * 1e3), ())
         coarse = Work("stability", base(nodes=coarse_nodes(int(nodes)), length_m=store.parameters[k, 0] * 1e3), ())
-        fine_n = _first_real(check)
-        assert fine_n == store.columns["first_real_1_s"][k]
+        fine_n = _first_real(check)  # Newton started from another grid's root: the same to ROUND_OFF |lambda|
+        size = abs(complex(fine_n, store.columns["first_imag_rad_s"][k]))
+        assert abs(fine_n - store.columns["first_real_1_s"][k]) <= ROUND_OFF * size
         assert abs(fine_n - _first_real(coarse)) <= CONVERGENCE_TOLERANCE * abs(fine_n)
+        assert VERDICTS[store.columns["verdict"][k]] != "unresolved"
     assert "N per point" in store.resolution()
 
 

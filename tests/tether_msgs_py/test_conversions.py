@@ -89,17 +89,24 @@ def test_config_round_trip_keeps_every_field(atmosphere):
     assert RunConfig().with_values(values) == config.with_values({"tip_velocity_m_s": [0.0, 0.1]})
 
 
-def test_report_lists_the_plane_of_every_mode():
+@pytest.mark.parametrize("verdict", ["stable", "unstable", "unresolved"])
+def test_report_carries_the_verdict_and_the_plane_and_resolution_of_every_mode(verdict):
     modes = [
-        {"real": -1e-6, "imag": 2.0e-3, "kind": "pendular", "plane": "in"},
-        {"real": -2e-6, "imag": 2.4e-3, "kind": "pendular", "plane": "out"},
-        {"real": -3e-6, "imag": 4.1e-2, "kind": "transverse"},  # from a planar analysis: in the plane
+        {"real": -1e-6, "imag": 2.0e-3, "kind": "pendular", "plane": "in", "resolved": True},
+        {"real": -2e-6, "imag": 2.4e-3, "kind": "pendular", "plane": "out", "resolved": True},
+        {"real": -3e-6, "imag": 4.1e-2, "kind": "transverse", "resolved": False},  # planar analysis: in the plane
     ]
-    equilibrium = {"x_l_m": 79e3, "y_l_m": 1.2e3, "tension_shuttle_N": 420.0, "tension_subsatellite_N": 380.0}
-    msg = conversions.report_to_msg(5.0, True, modes, equilibrium, RunConfig().to_mapping(), 0.01)
+    summary = {
+        "verdict": verdict, "reason": "why", "nodes": 21, "modes": modes, "max_real_unresolved_1_s": -3e-6,
+        "equilibrium": {"x_l_m": 79e3, "y_l_m": 1.2e3, "tension_shuttle_N": 420.0, "tension_subsatellite_N": 380.0},
+    }  # fmt: skip
+    msg = conversions.report_to_msg(5.0, summary, RunConfig().to_mapping(), 0.01)
     back = deserialize_message(serialize_message(msg), StabilityReport)
     assert list(back.planes) == ["in", "out", "in"]
     assert conversions.report_modes(back) == [{**modes[0]}, {**modes[1]}, {**modes[2], "plane": "in"}]
+    assert conversions.report_verdict(back) == verdict and back.stable == (verdict == "stable")
+    assert (back.reason, back.nodes, back.max_real_unresolved_1_s) == ("why", 21, -3e-6)
+    assert back.verdict == getattr(StabilityReport, f"VERDICT_{verdict.upper()}")
 
 
 def test_markers_and_wrench():

@@ -162,11 +162,13 @@ def test_arrays_bounds_constants_short_names_and_spellings(monkeypatch):
 
 
 #: RIHS01 type hashes of the previous versions of the types that gained fields (TetherState: z and w, then the
-#: reel's length_m, reel_rate_m_s, reel_tension_n, reel_mode; StabilityReport: planes; TetherConfig: the
-#: atmosphere, which StabilityReport carries), and of the current versions. A change of either message
-#: changes its hash: update these, and the README's account of the message change, deliberately.
+#: reel's length_m, reel_rate_m_s, reel_tension_n, reel_mode; StabilityReport: planes, then the verdict's
+#: verdict, reason, nodes, resolved, max_real_unresolved_1_s; TetherConfig: the atmosphere, which
+#: StabilityReport carries), and of the current versions. A change of either message changes its hash:
+#: update these, and the README's account of the message change, deliberately.
 FIXED_LENGTH_HASHES = {
     "tether_msgs/msg/TetherState": "RIHS01_f8b94b2290f56cacf0adef50600ff6f8ea7fc4d306c08e63add899ea7ee3b9c1",
+    "tether_msgs/msg/StabilityReport": "RIHS01_7d50d8e7e00f09a7358dae5ac959c28e71f806de5a5e07599ca96e9d3c7bf7a0",
 }
 PLANAR_HASHES = {
     "tether_msgs/msg/TetherState": "RIHS01_c46391f1a3b7bd3d7fc1d742db50372fc875e83a50c6bcc5a0f38bf8c7eb2d4f",
@@ -175,7 +177,7 @@ PLANAR_HASHES = {
 }
 HASHES = {
     "tether_msgs/msg/TetherState": "RIHS01_9e296c7425be092d269ad1c762c9472ae5e9d99e2dcb3bc5fa97c4de6513ca34",
-    "tether_msgs/msg/StabilityReport": "RIHS01_7d50d8e7e00f09a7358dae5ac959c28e71f806de5a5e07599ca96e9d3c7bf7a0",
+    "tether_msgs/msg/StabilityReport": "RIHS01_ac4b9addbedab517288d1fd51ce9dc421748799cbdcce482845cfbb8d19a8ae5",
     "tether_msgs/msg/TetherConfig": "RIHS01_677f30cc0c6fd3cc6d9fd5d0c842ee4dfbc5c34c0bf66ea1d93fcb036615e60c",
     # comments changed only (the z_l signal): a type hash covers the fields, not the comments
     "tether_msgs/msg/Spectrum": "RIHS01_ea490b71664f4c5c046ac50300524055b3bee0065863ff574d6dff62c14fc6d0",

@@ -31,6 +31,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from tether_analysis.core import analyse, stability_summary
+from tether_analysis.core.stability import AUTO_MAX_NODES, AUTO_START_NODES, VERDICTS, analyse_auto, next_nodes
 from tether_analysis.core.sweep import MAX_JOBS, STATUSES
 from tether_analysis.output import OutputError, atomic_output, check_writable
 from tether_analysis.sweeps import SWEEP_PARAMETERS, Design, EngineError, StoreError, SweepStore, Work
@@ -75,6 +76,8 @@ EXIT_USAGE = 2
 EXIT_BROKEN_PIPE = 141  # the shell's code for SIGPIPE: the reader of stdout went away
 #: Most nodes a converged map tries (--max-nodes default).
 CONVERGE_MAX_NODES = 48
+#: Modes `tether eigen` lists by default.
+DEFAULT_EIGEN_MODES = 10
 #: Most samples of a `tether simulate` time history.
 MAX_SAMPLES = 1_000_000
 
@@ -129,6 +132,11 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nodes_or_auto(text: str) -> int | str:
+    """--nodes N or auto (raise N until the verdict is resolved: stability.analyse_auto)."""
+    return AUTO if text == AUTO else _positive_int(text)
+
+
 def _jobs(text: str) -> int:
     value = _positive_int(text)
     if value > MAX_JOBS:
@@ -136,7 +144,8 @@ def _jobs(text: str) -> int:
     return value
 
 
-def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
+def _add_model_arguments(parser: argparse.ArgumentParser, auto_nodes: bool = False) -> None:
+    """The model's flags; auto_nodes: --nodes also takes, and defaults to, auto (the stability verdict's N)."""
     defaults = TetherParameters()
     grid = Discretization()
     g = parser.add_argument_group("physical parameters (defaults: the paper's)")
@@ -178,7 +187,12 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
         "--altitude-km", type=_finite_float, default=defaults.altitude_m / 1e3, help="Shuttle altitude R_B - R_E [km]"
     )
     d = parser.add_argument_group("discretization and model variant")
-    d.add_argument("--nodes", type=_positive_int, default=grid.nodes, metavar="N", help="number of nodes N")
+    if auto_nodes:
+        d.add_argument("--nodes", type=_nodes_or_auto, default=AUTO, metavar="N",
+                       help=f"number of nodes N, or auto (default): N = {AUTO_START_NODES}, then 4/3 the last, "
+                       f"until the verdict is resolved (at most {AUTO_MAX_NODES})")  # fmt: skip
+    else:
+        d.add_argument("--nodes", type=_positive_int, default=grid.nodes, metavar="N", help="number of nodes N")
     d.add_argument(
         "--stencil", type=_positive_int, default=grid.stencil, metavar="L", help="adjacent nodes per derivative L"
     )
@@ -276,7 +290,9 @@ def build_model(args: argparse.Namespace) -> TetherModel:
     atmosphere = atmosphere_options(args)
     try:  # only the changed values, so that a value out of the model's range is named
         parameters = checked_parameters(defaults, {k: v for k, v in values.items() if v != getattr(defaults, k)})
-        discretization = Discretization(args.nodes, args.stencil, args.distribution)
+        nodes = AUTO_START_NODES if args.nodes == AUTO else args.nodes
+        stencil = None if args.stencil is None else min(args.stencil, nodes) if args.nodes == AUTO else args.stencil
+        discretization = Discretization(nodes, stencil, args.distribution)
         options = ModelOptions(
             reading=args.reading,
             damping_model=args.damping_model,
@@ -477,28 +493,34 @@ def _write_history(path: Path, history: Any) -> None:
 
 
 def cmd_eigen(args: argparse.Namespace) -> int:
-    if args.modes <= 0:
+    if args.modes is not None and args.modes <= 0:
         raise CliError(f"--modes: must be > 0, got {args.modes}")
     model = build_model(args)
-    nodes = model.discretization.nodes
-    if args.modes > model.state_size:  # a model has as many eigenvalues as state variables
-        raise CliError(f"--modes: this model has at most {model.state_size} modes (N = {nodes}), got {args.modes}")
+    modes = DEFAULT_EIGEN_MODES if args.modes is None else args.modes
+    if args.modes is None:  # a default this command chose is never refused
+        modes = min(modes, model.state_size)
+    else:  # a model has as many eigenvalues as state variables
+        largest = model if args.nodes != AUTO else auto_largest_model(model)
+        if args.modes > largest.state_size:
+            most = f"N = {largest.discretization.nodes}{', the most --nodes auto takes' if args.nodes == AUTO else ''}"
+            raise CliError(f"--modes: this model has at most {largest.state_size} modes ({most}), got {args.modes}")
     try:
-        result = analyse(model, modes=args.modes)
+        result = analyse_auto(model, modes=modes) if args.nodes == AUTO else analyse(model, modes=modes)
     except EquilibriumError as error:
         raise _no_equilibrium(model, error) from None
-    if len(result.modes) < args.modes:  # on stderr: --json keeps its output
+    if len(result.modes) < modes:  # on stderr: --json keeps its output
         print(
-            f"tether eigen: note: --modes {args.modes}: the model has {len(result.modes)} modes "
-            f"(N = {nodes}; more nodes give more), all listed",
+            f"tether eigen: note: --modes {modes}: the model has {len(result.modes)} modes "
+            f"(N = {result.nodes}; more nodes give more), all listed",
             file=sys.stderr,
         )
     summary = stability_summary(result)
     if args.json:
         _print_json(summary)
         return 0
-    verdict = "stable" if result.stable else "UNSTABLE"
-    print(f"l0 = {args.length_km:g} km, M = {args.mass_kg:g} kg, c = {args.damping:g} kg/s: {verdict}")
+    case = f"l0 = {args.length_km:g} km, M = {args.mass_kg:g} kg, c = {args.damping:g} kg/s"
+    grid = f"N = {result.nodes}{', auto' if args.nodes == AUTO else ''}"
+    print(f"{case}: {verdict_word(result.verdict)} ({grid}: {result.reason})")
     print(f"  {'mode':>4}  {'n [1/s]':>11}  {'phi [rad/s]':>11}  {'period [s]':>10}  plane  kind")
     for k, mode in enumerate(result.modes, 1):
         period = 2 * math.pi / mode.imag_rad_s if mode.imag_rad_s > 0 else math.inf
@@ -509,6 +531,25 @@ def cmd_eigen(args: argparse.Namespace) -> int:
         )
     _print_table("equilibrium", summary["equilibrium"])  # type: ignore[arg-type]
     return 0
+
+
+def auto_largest_model(model: TetherModel) -> TetherModel:
+    """The model on the finest grid --nodes auto may take (N = 16, 21, ... up to AUTO_MAX_NODES)."""
+    nodes = AUTO_START_NODES
+    while next_nodes(nodes) <= AUTO_MAX_NODES:
+        nodes = next_nodes(nodes)
+    grid = model.discretization
+    stencil = None if grid.stencil is None else min(grid.stencil, nodes)
+    return TetherModel(model.parameters, Discretization(nodes, stencil, grid.distribution), model.options)
+
+
+#: The verdicts in one letter, as the solar table prints them.
+VERDICT_LETTERS = {"stable": "s", "unstable": "U", "unresolved": "?"}
+
+
+def verdict_word(verdict: str) -> str:
+    """The verdict as the console tables print it: stable, UNSTABLE, UNRESOLVED."""
+    return verdict if verdict == "stable" else verdict.upper()
 
 
 def _require_nrlmsis(args: argparse.Namespace, flags: dict[str, str]) -> None:
@@ -702,16 +743,22 @@ def cmd_map(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CliError(f"--plot: {error}") from None
     _report_failures(store)
-    unstable = int(np.sum(store.columns["max_real_1_s"] > 0))
     failed = int(np.sum(np.isnan(store.columns["first_real_1_s"])))
-    print(f"{store.points} points, {unstable} unstable, {failed} failed")
+    print(f"{store.points} points, {verdict_counts(store)}, {failed} failed")
     if args.converge:
-        used = store.columns["nodes"][store.columns["nodes"] > 0]
+        used = store.columns["nodes_used"][store.columns["nodes_used"] > 0]
         unconverged = int(np.sum(store.status == STATUSES.index("not_converged")))
         if used.size:
             print(f"nodes per point: {used.min()} to {used.max()} (median {np.median(used):g}), "
                   f"{unconverged} not converged by N = {args.max_nodes}")  # fmt: skip
     return 0
+
+
+def verdict_counts(store: SweepStore) -> str:
+    """"K unstable, K unresolved": the points of each verdict as the store holds them (`verdict`), the one count
+    every output of a map gives."""
+    verdict = store.columns["verdict"]
+    return ", ".join(f"{int(np.sum(verdict == VERDICTS.index(v)))} {v}" for v in ("unstable", "unresolved"))
 
 
 def _named_values(items: Sequence[str] | None, flag: str) -> dict[str, float]:
@@ -766,9 +813,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         except OSError as error:
             raise CliError(f"--plot: {error}") from None
     _report_failures(store)
-    ok = store.status == 0
-    unstable = int(np.sum(store.columns["stable"][ok] == 0))
-    print(f"{store.points} points, {unstable} unstable, {int(np.sum(store.status > 0))} failed or not converged")
+    print(f"{store.points} points, {verdict_counts(store)}, {int(np.sum(store.status > 0))} failed or not converged")
     return 0
 
 
@@ -833,7 +878,7 @@ def cmd_solar(args: argparse.Namespace) -> int:
             "rows": [row.record() for row in rows],
         })  # fmt: skip
         return 0
-    print(f"Table 3, first mode n [1/s] (stable: s, unstable: U), N = {grid.nodes}, NRLMSIS 2.1 at "
+    print(f"Table 3, first mode n [1/s] (stable: s, unstable: U, unresolved: ?), N = {grid.nodes}, NRLMSIS 2.1 at "
           f"{base.time_utc} UTC, longitude {base.longitude_deg:g} deg")  # fmt: skip
     for name, atmosphere in levels.items():
         if atmosphere.model == "nrlmsis":
@@ -841,7 +886,7 @@ def cmd_solar(args: argparse.Namespace) -> int:
     names = list(levels)
     print(f"  {'l0 km':>5} {'M kg':>5} {'c kg/s':>6} {'paper':>10}" + "".join(f" {n:>12}" for n in names))
     for row in rows:
-        cells = "".join(f" {row.first[n].real:>+10.3e} {'s' if row.stable[n] else 'U'}" for n in names)
+        cells = "".join(f" {row.first[n].real:>+10.3e} {VERDICT_LETTERS[row.verdict[n]]}" for n in names)
         r = row.row
         print(f"  {r.length_km:>5g} {r.mass_kg:>5g} {r.damping_kg_s:>6g} {r.first.real:>+10.3e}{cells}")
     return 0
@@ -875,8 +920,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _print_json(result.to_json())
         return 0
     _print_table("equilibrium", result.equilibrium)
-    verdict = "stable" if result.stable else "UNSTABLE"
-    print(f"stability: {verdict}")
+    print(f"stability: {verdict_word(result.verdict)}")
     for line in demo_mode_lines(result.modes, result.peaks_rad_s, args.sim_duration_s):
         print(line)
     print(f"simulated {result.sim_time_s:.0f} s in {result.wall_time_s:.1f} s of wall time")
@@ -913,8 +957,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(handler=cmd_equilibrium)
 
     p = sub.add_parser("eigen", help="stability of the equilibrium: eigenvalues and mode kinds (eqs. 23-24)")
-    _add_model_arguments(p)
-    p.add_argument("--modes", type=int, default=10, metavar="K", help="number of modes to list")
+    _add_model_arguments(p, auto_nodes=True)
+    p.add_argument("--modes", type=int, default=None, metavar="K",
+                   help=f"number of modes to list (default {DEFAULT_EIGEN_MODES}, or all the model has)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_eigen)
 

@@ -52,7 +52,8 @@ class DemoError(RuntimeError):
 @dataclass(frozen=True)
 class DemoResult:
     bag: Path
-    stable: bool
+    verdict: str  # stability.VERDICTS
+    nodes: int  # N of the analysis (--nodes auto's)
     modes: list[dict[str, Any]]
     equilibrium: dict[str, float]
     peaks_rad_s: list[float]
@@ -61,10 +62,17 @@ class DemoResult:
     wall_time_s: float
     states_received: int
 
+    @property
+    def stable(self) -> bool:
+        """True only when the verdict is stable."""
+        return self.verdict == "stable"
+
     def to_json(self) -> dict[str, Any]:
         return {
             "bag": str(self.bag),
+            "verdict": self.verdict,
             "stable": self.stable,
+            "nodes": self.nodes,
             "modes": self.modes,
             "equilibrium": self.equilibrium,
             "peaks_rad_s": self.peaks_rad_s,
@@ -215,7 +223,8 @@ def _run(
     bag = out_dir / bag_name
     return DemoResult(
         bag=bag,
-        stable=observed["stable"],
+        verdict=observed["verdict"],
+        nodes=observed["nodes"],
         modes=observed["modes"],
         equilibrium=observed["equilibrium"],
         peaks_rad_s=observed["peaks"],
@@ -332,7 +341,8 @@ def _observe(
     spectrum = seen["spectrum"]
     peaks = sorted(spectrum.peak_frequencies_rad_s) if spectrum is not None else []
     return {
-        "stable": bool(report.stable),
+        "verdict": conversions.report_verdict(report),
+        "nodes": int(report.nodes),
         "modes": conversions.report_modes(report),
         "equilibrium": {
             "x_l_m": report.x_l_m,

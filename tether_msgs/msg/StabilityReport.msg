@@ -1,10 +1,16 @@
 # Stability of the equilibrium of a configuration: the eigenvalues of the linearization about it.
 
+# The verdict's values: no mode grows faster than 1e-9 omega (stable); a mode that the grid resolves grows
+# (unstable); a mode grows that the grid does not resolve, or the sign of one is not settled (unresolved).
+uint8 VERDICT_STABLE=0
+uint8 VERDICT_UNSTABLE=1
+uint8 VERDICT_UNRESOLVED=2
+
 # stamp = simulation time (or wall-clock time when no simulation runs) at which the report was made;
 # frame_id = the orbital frame.
 std_msgs/Header header
 
-# True when no eigenvalue has a positive real part beyond the numerical tolerance.
+# True only when verdict is VERDICT_STABLE.
 bool stable
 # Real part of each eigenvalue (growth rate; positive = unstable), 1/s.
 float64[] real_1_s
@@ -31,3 +37,14 @@ float64 compute_time_s
 # (along the orbit normal z), the linearization about an in-plane equilibrium coupling neither to the
 # other. Appended after the fields of the planar version, whose CDR layout is unchanged.
 string[] planes
+
+# The verdict (VERDICT_*), what decided it, and N, the nodes of the grid analysed (under --nodes auto the
+# first N whose verdict is resolved). Appended after the fields of the version without a verdict.
+uint8 verdict
+string reason
+uint32 nodes
+# Whether each mode is resolved (same length as real_1_s): the grid with 3/4 the nodes has it, its real
+# part within 5 %.
+bool[] resolved
+# Largest real part over the modes that are not resolved, 1/s (-inf if every mode is).
+float64 max_real_unresolved_1_s

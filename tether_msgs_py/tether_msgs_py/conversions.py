@@ -249,22 +249,29 @@ def spectrum_to_msg(
 
 def report_to_msg(
     stamp_s: float,
-    stable: bool,
-    modes: Sequence[Mapping[str, Any]],
-    equilibrium: Mapping[str, float],
+    summary: Mapping[str, Any],
     config: Mapping[str, Any],
     compute_time_s: float,
     frame_id: str = FRAME_ID,
 ) -> StabilityReport:
-    """modes: {"real" (1/s), "imag" (rad/s), "kind", "plane" ("in" | "out"; "in" when absent: a planar
-    analysis)}; equilibrium: the `tether eigen --json` keys."""
+    """summary: the `tether eigen --json` object (verdict, reason, nodes, modes with "real" (1/s), "imag"
+    (rad/s), "kind", "plane" ("in" when absent: a planar analysis) and "resolved", equilibrium,
+    max_real_unresolved_1_s)."""
+    modes = summary["modes"]
+    equilibrium = summary["equilibrium"]
+    verdict = str(summary["verdict"])
     return StabilityReport(
         header=header(stamp_s, frame_id),
-        stable=bool(stable),
+        stable=verdict == "stable",
+        verdict=VERDICT_CODES[verdict],
+        reason=str(summary["reason"]),
+        nodes=int(summary["nodes"]),
         real_1_s=[float(m["real"]) for m in modes],
         imag_rad_s=[float(m["imag"]) for m in modes],
         kinds=[str(m["kind"]) for m in modes],
         planes=[str(m.get("plane", "in")) for m in modes],
+        resolved=[bool(m["resolved"]) for m in modes],
+        max_real_unresolved_1_s=float(summary["max_real_unresolved_1_s"]),
         x_l_m=float(equilibrium["x_l_m"]),
         y_l_m=float(equilibrium["y_l_m"]),
         tension_shuttle_n=float(equilibrium["tension_shuttle_N"]),
@@ -274,10 +281,26 @@ def report_to_msg(
     )
 
 
+#: StabilityReport's VERDICT_* constant of each verdict.
+VERDICT_CODES = {
+    "stable": StabilityReport.VERDICT_STABLE,
+    "unstable": StabilityReport.VERDICT_UNSTABLE,
+    "unresolved": StabilityReport.VERDICT_UNRESOLVED,
+}
+
+
+def report_verdict(msg: StabilityReport) -> str:
+    """The verdict of a report as `tether eigen --json` names it; ValueError for a code no version defines."""
+    for name, code in VERDICT_CODES.items():
+        if msg.verdict == code:
+            return name
+    raise ValueError(f"verdict: unknown code {msg.verdict}")
+
+
 def report_modes(msg: StabilityReport) -> list[dict[str, Any]]:
     """The modes of report_to_msg, as `tether eigen --json` lists them."""
-    fields = zip(msg.real_1_s, msg.imag_rad_s, msg.kinds, msg.planes, strict=True)
-    return [{"real": r, "imag": i, "kind": k, "plane": p} for r, i, k, p in fields]
+    fields = zip(msg.real_1_s, msg.imag_rad_s, msg.kinds, msg.planes, msg.resolved, strict=True)
+    return [{"real": r, "imag": i, "kind": k, "plane": p, "resolved": bool(v)} for r, i, k, p, v in fields]
 
 
 def tether_markers(

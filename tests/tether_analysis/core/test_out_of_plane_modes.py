@@ -33,7 +33,7 @@ def test_modes_of_both_planes_the_in_plane_ones_those_of_the_planar_model():
         away = spatial.layout.in_plane if mode.plane == "out" else spatial.layout.out_of_plane
         assert not np.any(mode.vector[away])
     summary = stability_summary(result)
-    assert all(set(m) == {"real", "imag", "kind", "plane"} for m in summary["modes"])
+    assert all(set(m) == {"real", "imag", "kind", "plane", "resolved"} for m in summary["modes"])
     assert result.first("pendular", "out") is outside[0]
 
 

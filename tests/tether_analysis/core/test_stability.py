@@ -52,13 +52,17 @@ def test_undamped_drag_free_spectrum_is_neutral():
     assert all(m.resolved for m in result.modes[:10])
 
 
-def test_spurious_top_of_the_damped_spectrum_is_flagged_not_used():
-    """With c s-dot collocated, the highest modes grow (a discretization artefact, rising with N);
-    they fail the resolution check and the verdict follows the resolved modes."""
-    result = analyse(model(40.0, 250.0, damping=2.0, grid=Discretization(24), damping_model="paper"))
-    assert result.max_real_unresolved_1_s > 0
-    assert result.stable
+def test_a_growing_unresolved_top_makes_the_verdict_unresolved_never_stable():
+    """With c s-dot collocated, the highest modes grow (a discretization artefact, rising with N); they
+    fail the resolution check, and the verdict is unresolved at any N, up to the bound of --nodes auto,
+    though every resolved mode decays."""
+    m = model(40.0, 250.0, damping=2.0, grid=Discretization(24), damping_model="paper")
+    result = analyse(m)
+    assert result.max_real_unresolved_1_s > 0 > result.max_real_1_s
+    assert result.verdict == "unresolved" and not result.stable
     assert not result.modes[-1].resolved
+    auto = stability.analyse_auto(m, modes=3)
+    assert auto.verdict == "unresolved" and auto.nodes == 116 and "up to N = 116" in auto.reason
 
 
 def test_table2_linearization_matches_the_exact_jacobian(report):

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tether_analysis.core import analyse
+from tether_analysis.core import analyse_auto
 from tether_analysis.nodes.analysis import AnalysisNode
 from tether_msgs.msg import TetherConfig, TetherState
 from tether_msgs.srv import QueryStability
@@ -48,7 +48,7 @@ def fed(graph):
 def offline(length_m: float) -> list[float]:
     parameters = replace(TetherParameters(), length_m=length_m)
     model = TetherModel(parameters, Discretization(NODES), ModelOptions(planar=True))
-    return [m.imag_rad_s for m in analyse(model, modes=MODES).modes]
+    return [m.imag_rad_s for m in analyse_auto(model, modes=MODES).modes]  # no nodes override: --nodes auto
 
 
 def test_live_queries_analyse_the_latest_state_length(fed):

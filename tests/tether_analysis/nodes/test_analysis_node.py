@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from tether_analysis.core import analyse
+from tether_analysis.core import analyse_auto
 from tether_analysis.nodes.analysis import AnalysisNode
 from tether_msgs.msg import Spectrum, StabilityReport, TetherState
 from tether_msgs.srv import QueryStability
@@ -61,11 +61,13 @@ def test_stability_query_live_config_matches_offline_and_is_cached(graph, suite)
     graph.node("reports").create_subscription(StabilityReport, names.STABILITY_TOPIC, reports.append, LATCHED_QOS)
     first = call(node, client, QueryStability.Request(use_live_config=True, modes=5))
     assert first.success and "computed" in first.message, first.message
-    offline = analyse(TetherModel(TetherParameters(), Discretization(12)), modes=5)
+    offline = analyse_auto(TetherModel(TetherParameters(), Discretization(12)), modes=5)  # no nodes override
     np.testing.assert_allclose(first.report.imag_rad_s, [m.imag_rad_s for m in offline.modes], rtol=1e-9)
     assert list(first.report.kinds) == [m.kind for m in offline.modes]
     assert list(first.report.planes) == [m.as_dict().get("plane", "in") for m in offline.modes]
-    assert first.report.config.nodes == 12 and not first.report.stable
+    assert first.report.config.nodes == first.report.nodes == offline.nodes and not first.report.stable
+    assert conversions.report_verdict(first.report) == offline.verdict == "unstable"
+    assert list(first.report.resolved) == [m.resolved for m in offline.modes]
     second = call(node, client, QueryStability.Request(use_live_config=True, modes=5))
     assert "cached" in second.message and list(second.report.real_1_s) == list(first.report.real_1_s)
     wait_for(lambda: reports, what="latched report")

@@ -28,7 +28,7 @@ def test_one_case_in_every_atmosphere(report):
     for name, atmosphere in levels.items():
         expected = analyse(case_model(row.length_km, row.mass_kg, row.damping_kg_s, GRID, atmosphere=atmosphere), 1)
         assert result.first[name] == complex(expected.modes[0].real_1_s, expected.modes[0].imag_rad_s)
-        assert result.stable[name] == expected.stable
+        assert result.verdict[name] == expected.verdict
     rates = np.array([result.first[name].real for name in SOLAR_ACTIVITY])
     report("40 km / 1000 kg, c = 0, N = 12, n at solar min/mean/max: " + ", ".join(f"{r:+.3e}" for r in rates))
     assert np.all(np.diff(rates) != 0)

@@ -1,9 +1,11 @@
 """The sim serves tether/deploy (in process, through the `graph` fixture): a goal reels to its target with
 feedback and succeeds; invalid goals are rejected, each with its reason; a goal is cancelled (hold) and a
-reel command aborts one.  Assertions are on simulated time and states."""
+reel command aborts one; goals that end differently one after the other each get their result, and the sim goes
+on, also when the bookkeeping of a goal fails.  Assertions are on simulated time and states."""
 
 import math
 
+import pytest
 from action_msgs.msg import GoalStatus
 from rclpy.action import ActionClient
 from rclpy.parameter import Parameter
@@ -116,3 +118,61 @@ def test_a_deploy_goal_across_processes_through_the_kit(tether_suite):
     assert answer.status == GoalStatus.STATUS_SUCCEEDED, answer.result.message
     assert abs(answer.result.final_length_m - (start.length_m - 20.0)) <= DEPLOY_TOLERANCE_M
     assert feedback and all(f.feedback.rate_m_s <= 1e-9 for f in feedback)
+
+
+def end_goal(deployer: Deployer, outcome: str) -> float:
+    """A goal of the sim ended as `outcome` ("succeed": 5 m out; "cancel" or "abort", by a reel command: once
+    it reels, of a goal 500 m out), its result checked; the simulated time of the last state after it."""
+    start = deployer.states[-1]
+    target = start.length_m + (5.0 if outcome == "succeed" else 500.0)
+    handle = deployer.send(target, 0.5)
+    assert handle.accepted, outcome
+    if outcome != "succeed":
+        deployer.applied(ReelCommand.MODE_RATE, stamp(start))
+        if outcome == "cancel":
+            wait_for(handle.cancel_goal_async().done, what="the cancel's answer")
+        else:
+            deployer.command(reel_command("hold"))
+    answer = deployer.result(handle)
+    status, message = {"succeed": (GoalStatus.STATUS_SUCCEEDED, "reached"),
+                       "cancel": (GoalStatus.STATUS_CANCELED, "cancelled: holding"),
+                       "abort": (GoalStatus.STATUS_ABORTED, "aborted: a reel command")}[outcome]  # fmt: skip
+    assert answer.status == status and answer.result.message.startswith(message), (outcome, answer.result.message)
+    if outcome == "succeed":
+        assert abs(answer.result.final_length_m - target) <= DEPLOY_TOLERANCE_M
+    return stamp(deployer.states[-1])
+
+
+@pytest.mark.parametrize("first, second", [("succeed", "cancel"), ("cancel", "succeed"), ("abort", "succeed")])
+def test_goals_ending_differently_one_after_the_other(graph, first, second):
+    # a goal's end was logged by one call site at INFO or WARN, which rclpy refuses: the second outcome raised in
+    # the tick, which paused the sim and left that goal without a result and the server rejecting every goal
+    deployer = Deployer(graph, rate_factor=400.0)
+    end_goal(deployer, first)
+    t = end_goal(deployer, second)
+    wait_for(lambda: stamp(deployer.states[-1]) > t + 50.0, timeout_s=TIMEOUT_S, what="states after the goals")
+    assert not deployer.sim.runner.failure and not deployer.sim.runner.paused
+    end_goal(deployer, "succeed")  # the server takes goals again, and they end
+    assert not any("internal error" in line or "paused" in line for line in deployer.logs)
+
+
+def test_a_failure_of_the_goals_bookkeeping_aborts_the_goal_not_the_tick(graph):
+    deployer = Deployer(graph, rate_factor=400.0)
+
+    def lost(_snap) -> None:
+        raise RuntimeError("feedback lost")
+
+    deployer.sim._deploy_feedback = lost  # raises in the tick, at the goal's first state
+    handle = deployer.send(deployer.states[-1].length_m + 500.0, 0.5)
+    assert handle.accepted
+    answer = deployer.result(handle)
+    assert answer.status == GoalStatus.STATUS_ABORTED
+    assert answer.result.message == ("aborted: internal error in the deploy goal's bookkeeping: "
+                                     "RuntimeError('feedback lost')")  # fmt: skip
+    deployer.log("internal error in the deploy goal's bookkeeping")
+    del deployer.sim._deploy_feedback
+    t = stamp(deployer.states[-1])
+    states = [s for s in deployer.until(t + 100.0) if stamp(s) > t + 60.0]  # the reel holds
+    assert all(s.reel_mode == ReelCommand.MODE_HOLD and abs(s.reel_rate_m_s) < 1e-3 for s in states)
+    assert not deployer.sim.runner.paused
+    end_goal(deployer, "succeed")

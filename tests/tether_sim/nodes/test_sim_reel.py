@@ -1,12 +1,16 @@
 """The sim applies reel commands from tether/reel_command (in process, through the `graph` fixture): each mode
-changes the length as commanded, bad commands are dropped with the field, stale ones fall back to hold, the
-configurations that cannot reel refuse with the reason.  Assertions are on simulated time and states."""
+changes the length as commanded, bad commands are dropped with the field (a flood logs a warning a second), stale
+ones fall back to hold, the configurations that cannot reel refuse with the reason.  Assertions are on simulated
+time and states."""
+
+import time
 
 import numpy as np
 import pytest
 
 from tether_msgs.msg import ReelCommand
 from tether_sim.config import REEL_SERVO_DAMPING_N_S_M, ConfigError, RunConfig
+from tether_sim.nodes.sim import REEL_WARNING_THROTTLE_S
 from tether_sim.testing import reel_command
 
 from .reel_sims import BASE, TIMEOUT_S, ReelSim, stamp
@@ -54,12 +58,30 @@ def test_a_bad_command_is_dropped_with_its_field(graph):
     bad.value = float("nan")
     t0 = bench.command(bad)
     assert "value: non-finite" in bench.log("reel command dropped")
+    time.sleep(REEL_WARNING_THROTTLE_S)  # the warnings are throttled: the next one is logged after this
     unknown = reel_command("rate", 1.0)
     unknown.mode = 9
     bench.command(unknown)
     assert "mode: 9 is not a ReelCommand MODE_" in bench.log("mode: 9")
     states = between(bench.until(t0 + 60), t0, t0 + 60)
     assert all(s.length_m == 10000.0 and s.reel_mode == ReelCommand.MODE_HOLD for s in states)
+
+
+@pytest.mark.parametrize("warning, overrides", [("reel command dropped", {}),
+                                               ("reel command refused", {"damping_kg_s": 2.0})])  # fmt: skip
+def test_a_flood_of_bad_commands_logs_a_warning_a_second(graph, warning, overrides):
+    bench = ReelSim(graph, "reel_client", **overrides)
+    command = reel_command("rate", 1.0)  # refused by a damped configuration
+    if not overrides:
+        command.value = float("nan")
+    start = time.monotonic()
+    for _ in range(40):
+        bench.command(command)
+    bench.until(stamp(bench.states[-1]) + 20.0)  # a few ticks on: every command was taken
+    bench.log(warning)
+    time.sleep(0.5)  # the lines still on their way
+    logged = sum(warning in line for line in bench.logs)
+    assert 1 <= logged <= 1 + (time.monotonic() - start) / REEL_WARNING_THROTTLE_S, logged
 
 
 def test_a_stale_command_falls_back_to_hold(graph):

@@ -13,7 +13,7 @@ in the core and in 1/s, rad/s in every user-facing field.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -28,17 +28,30 @@ from tether_sim.core.model import SPARSE_FRACTION
 
 from .modes import ModeKind, Plane, classify_mode
 
-#: A mode counts as growing when n > STABILITY_TOLERANCE * max |lambda|: round-off in the
-#: eigenvalues of a matrix with that norm (the undamped, drag-free spectrum is imaginary to ~1e-16).
-STABILITY_TOLERANCE = 1e-10
-#: A mode is resolved when the same discretization with RESOLUTION_RATIO times the nodes has an
-#: eigenvalue within RESOLUTION_TOLERANCE |lambda| of it, and so has every lower-frequency mode.
-#: The top of a collocation spectrum is not (with the paper's damping model, c s-dot, its highest
-#: modes even grow: a discretization artefact whose rate rises with N; Kelvin-Voigt damping makes
-#: them overdamped instead), so the verdict is given on
-#: the resolved modes (on all of them when none is resolved: a grid far too coarse for the case).
+Verdict = Literal["stable", "unstable", "unresolved"]
+#: The verdicts, by code (their index: StabilityReport's VERDICT_* constants and the stores' `verdict`).
+VERDICTS: tuple[Verdict, ...] = ("stable", "unstable", "unresolved")
+#: A mode grows when n > NEUTRAL_RATE (units of omega; at 200 km an e-folding time of 43 000 years), an
+#: absolute threshold, whatever N: 200 times the round-off of the first modes' real parts of the undamped,
+#: drag-free spectrum, exactly imaginary in theory (measured <= 5e-12 at N = 120, both readings, global and
+#: local stencils), and far below any growth that matters in a mission.
+NEUTRAL_RATE = 1e-9
+#: Dimensionless tolerance of the sign tests on the imaginary axis (ordering the modes; not the verdict).
+AXIS_TOLERANCE = 1e-10
+#: A mode is resolved when the same discretization with RESOLUTION_RATIO times the nodes (the previous
+#: grid of --nodes auto) has an eigenvalue within RESOLUTION_TOLERANCE |lambda| of it, whose real part is
+#: within REAL_PART_TOLERANCE |n| + NEUTRAL_RATE of its own, and every lower-frequency mode has such a
+#: counterpart.  The top of a collocation spectrum is not resolved (with the paper's damping model, c s-dot,
+#: its highest modes even grow: a discretization artefact whose rate rises with N; Kelvin-Voigt damping makes
+#: them overdamped instead).  A real part that moves by less than 5 % of itself between the grids has its
+#: sign settled; with a local stencil of order 2 the error left at N is about as large as that move.
 RESOLUTION_RATIO = 0.75
 RESOLUTION_TOLERANCE = 1e-2
+REAL_PART_TOLERANCE = 5e-2
+#: --nodes auto: N = AUTO_START_NODES, then each grid 4/3 the last (compared with the last), until the
+#: verdict is resolved or the next grid would exceed AUTO_MAX_NODES (16, 21, 28, 37, 49, 65, 87, 116).
+AUTO_START_NODES = 16
+AUTO_MAX_NODES = 120
 #: For up to this many requested modes the dense pass computes eigenvalues only, and the modes'
 #: eigenvectors by inverse iteration (one complex LU of half the size each); for more, the full
 #: eigendecomposition costs less.  The LU is sparse for local stencils, hence the larger count.
@@ -76,7 +89,7 @@ class Mode:
     vector: NDArray[np.complex128]  # unit 2-norm, largest component real (LAPACK's normalization)
     kind: ModeKind
     orbit_rate_rad_s: float
-    resolved: bool = True
+    resolved: bool = True  # the comparison grid has it, its real part to REAL_PART_TOLERANCE
     plane: Plane = "in"  # "out": along the orbit normal (the 3-D model's z, w block)
 
     @property
@@ -89,22 +102,34 @@ class Mode:
         """phi, the angular frequency in rad/s."""
         return float(self.eigenvalue.imag * self.orbit_rate_rad_s)
 
-    def as_dict(self) -> dict[str, float | str]:
+    def as_dict(self) -> dict[str, float | str | bool]:
         """The mode in the keys of the `tether eigen --json` contract."""
-        return {"real": self.real_1_s, "imag": self.imag_rad_s, "kind": self.kind, "plane": self.plane}
+        return {
+            "real": self.real_1_s, "imag": self.imag_rad_s, "kind": self.kind, "plane": self.plane,
+            "resolved": self.resolved,
+        }  # fmt: skip
 
 
 @dataclass(frozen=True)
 class StabilityResult:
-    """Modes sorted by frequency, the verdict, and the equilibrium they belong to."""
+    """Modes sorted by frequency, the verdict (`decide`) with its reason, and the equilibrium they belong to."""
 
     modes: tuple[Mode, ...]
-    stable: bool  # every resolved mode decays or is neutral
-    max_real_1_s: float  # over the resolved modes
+    verdict: Verdict
+    reason: str  # what decided the verdict
+    nodes: int  # N of the grid analysed
+    max_real_1_s: float  # over the resolved modes (over all when none is)
     max_real_unresolved_1_s: float  # over the rest of the computed spectrum (-inf if none)
     equilibrium: Equilibrium
     method: Method
     coarse_equilibrium: Equilibrium | None = None  # the resolution check's grid's (dense, where it has one)
+    #: Every computed eigenvalue of each block (dimensionless): the next grid's comparison under --nodes auto.
+    spectra: dict[Plane, NDArray[np.complex128]] = field(default_factory=dict)
+
+    @property
+    def stable(self) -> bool:
+        """True only when the verdict is stable."""
+        return self.verdict == "stable"
 
     def first(self, kind: ModeKind, plane: Plane = "in") -> Mode:
         """The lowest-frequency mode of a kind in a plane."""
@@ -122,14 +147,16 @@ def analyse(
     equilibrium: Equilibrium | None = None,
     neighbour: Neighbour | None = None,
     plane: Plane | None = None,
+    comparison: tuple[TetherModel, StabilityResult] | None = None,
 ) -> StabilityResult:
-    """Equilibrium, linearization and eigenanalysis of one model.
+    """Equilibrium, linearization and eigenanalysis of one model, and its verdict (`decide`).
 
-    method "dense": the full spectrum (LAPACK); the verdict covers every eigenvalue.  Eigenvectors
-    are computed for the returned modes only (inverse iteration at their eigenvalues) when there
-    are few of them.
+    method "dense": the full spectrum (LAPACK); the verdict covers every eigenvalue, each mode's
+    resolution judged against the grid with RESOLUTION_RATIO times the nodes (or `comparison`: a coarser
+    grid's model and analysis, which --nodes auto passes on).  Eigenvectors are computed for the returned
+    modes only (inverse iteration at their eigenvalues) when there are few of them.
     method "shift-invert": the `modes` eigenvalues nearest each dimensionless frequency in
-    `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only.
+    `shifts` (ARPACK on (A - i sigma)^-1); the verdict covers those only, taken as resolved.
     neighbour: the model and equilibrium state of a nearby configuration (the last point of a sweep);
     Newton starts from it, interpolated, on the first grid it solves (the straight guess if that fails),
     and from its factored Jacobians on each grid.  The equilibria are the same to Newton's tolerance
@@ -146,8 +173,15 @@ def analyse(
 
     fine_jacobian = None if neighbour is None else neighbour.jacobian
     coarse_jacobian = None if neighbour is None else neighbour.coarse_jacobian
-    coarse_model = coarse_grid(model) if method == "dense" else None
-    coarse_eq = None if coarse_model is None else first_solve(coarse_model, coarse_jacobian)
+    coarse: dict[Plane, NDArray[np.complex128]] | None = None
+    if method != "dense":
+        coarse_model, coarse_eq = None, None
+    elif comparison is not None:
+        coarse_model, coarse_eq = comparison[0], comparison[1].equilibrium
+        coarse = comparison[1].spectra
+    else:
+        coarse_model = coarse_grid(model)
+        coarse_eq = None if coarse_model is None else first_solve(coarse_model, coarse_jacobian)
     coarse_state = None if coarse_eq is None else coarse_eq.state
     if equilibrium is not None:
         eq = equilibrium
@@ -157,8 +191,9 @@ def analyse(
         eq = first_solve(model, fine_jacobian)
     jac = model.jacobian(eq.state)
     blocks = plane_blocks(model, jac)
-    coarse = None if coarse_model is None else _coarse_spectra(coarse_model, coarse_state)
-    found = []  # per block: (plane, indices, block matrix, values, vectors or None, resolved)
+    if coarse is None and coarse_model is not None:
+        coarse = _coarse_spectra(coarse_model, coarse_state)
+    found = []  # per block: (plane, indices, block matrix, values, vectors or None, resolved, counterpart n)
     for block_plane, index in blocks:
         block = jac if index is None else jac[np.ix_(index, index)]
         vectors: NDArray[np.complex128] | None = None
@@ -168,23 +203,23 @@ def analyse(
                 values = scipy.linalg.eigvals(block)
             else:
                 values, vectors = scipy.linalg.eig(block)
-            resolved = _resolved(values, None if coarse is None else coarse[block_plane])
+            resolved, counterpart = resolution(values, None if coarse is None else coarse[block_plane])
         else:
             values, vectors = _shift_invert(block, modes or 5, shifts)
-            resolved = np.ones(values.size, dtype=bool)  # the modes nearest the shifts: the low, resolved ones
-        found.append((block_plane, index, block, values, vectors, resolved))
+            resolved, counterpart = resolution(values, None)
+        found.append((block_plane, index, block, values, vectors, resolved, counterpart))
     values = np.concatenate([f[3] for f in found])
     resolved = np.concatenate([f[5] for f in found])
     source = np.concatenate([np.full(f[3].size, k) for k, f in enumerate(found)])  # the block of each value
     offset = np.concatenate([np.arange(f[3].size) for f in found])  # its index within the block
-    scale = float(np.max(np.abs(values)))
     w = model.parameters.orbit_rate_rad_s
     max_real = float(np.max(values.real[resolved] if np.any(resolved) else values.real))
     max_unresolved = float(np.max(values.real[~resolved])) if np.any(~resolved) else -np.inf
-    stable = max_real <= STABILITY_TOLERANCE * scale
-    upper = np.flatnonzero(values.imag >= -STABILITY_TOLERANCE * scale)
+    verdict, reason = decide(values, resolved, np.concatenate([f[6] for f in found]), w)
+    scale = float(np.max(np.abs(values)))
+    upper = np.flatnonzero(values.imag >= -AXIS_TOLERANCE * scale)
     # oscillatory modes by frequency, then the non-oscillatory ones (overdamped by Kelvin-Voigt damping) by |n|
-    real_axis = values.imag[upper] <= STABILITY_TOLERANCE * scale
+    real_axis = values.imag[upper] <= AXIS_TOLERANCE * scale
     rank = np.where(real_axis, np.abs(values.real[upper]), values.imag[upper])
     order = upper[np.lexsort((values.real[upper], rank, real_axis))]
     if plane is not None:
@@ -192,7 +227,7 @@ def analyse(
     if modes is not None:
         order = order[:modes]
     selected = np.empty((model.state_size, order.size), dtype=complex)
-    for k, (_, index, block, block_values, vectors, _) in enumerate(found):
+    for k, (_, index, block, block_values, vectors, _, _) in enumerate(found):
         mine = np.flatnonzero(source[order] == k)
         if mine.size == 0:
             continue
@@ -215,7 +250,80 @@ def analyse(
         )
         for i, v in zip(order, unit, strict=True)
     )
-    return StabilityResult(result_modes, bool(stable), max_real * w, max_unresolved * w, eq, method, coarse_eq)
+    spectra = {f[0]: f[3] for f in found}
+    return StabilityResult(
+        result_modes, verdict, reason, model.discretization.nodes, max_real * w, max_unresolved * w, eq, method,
+        coarse_eq, spectra,
+    )  # fmt: skip
+
+
+def analyse_auto(
+    model: TetherModel,
+    modes: int | None = None,
+    plane: Plane | None = None,
+    start_nodes: int = AUTO_START_NODES,
+    max_nodes: int = AUTO_MAX_NODES,
+) -> StabilityResult:
+    """--nodes auto: `analyse` of the model on N = start_nodes, then on grids of 4/3 the nodes (each compared
+    with the last), until the verdict is stable or unstable; the last analysis, unresolved, when the next grid
+    would exceed max_nodes (its reason says so).  The model's own N is not used; its stencil (capped at N) is."""
+    if not 4 <= start_nodes <= max_nodes:
+        raise ValueError(f"nodes auto: needs 4 <= start ({start_nodes}) <= most ({max_nodes})")
+    grid = model.discretization
+
+    def on(nodes: int) -> TetherModel:
+        stencil = None if grid.stencil is None else min(grid.stencil, nodes)
+        return replace(model, discretization=replace(grid, nodes=nodes, stencil=stencil))
+
+    nodes = start_nodes
+    current = on(nodes)
+    result = analyse(current, modes=modes, plane=plane)
+    while result.verdict == "unresolved" and not model.options.massless_tether:
+        finer = next_nodes(nodes)
+        if finer > max_nodes:
+            reason = f"{result.reason}, up to N = {nodes} (--nodes auto stops below {max_nodes})"
+            return replace(result, reason=reason)
+        previous, nodes = current, finer
+        current = on(nodes)
+        result = analyse(current, modes=modes, plane=plane, comparison=(previous, result))
+    return result
+
+
+def next_nodes(nodes: int) -> int:
+    """The smallest N' > N whose comparison grid (coarse_nodes) has at least N nodes: the grid after N
+    under --nodes auto and converged maps, which reuse the analysis at N."""
+    candidate = nodes + 1
+    while coarse_nodes(candidate) < nodes:
+        candidate += 1
+    return candidate
+
+
+def decide(
+    values: NDArray[np.complex128], resolved: NDArray[np.bool_], counterpart: NDArray[np.float64], orbit_rate: float
+) -> tuple[Verdict, str]:
+    """The verdict of a spectrum (dimensionless eigenvalues, each one's resolution and its counterpart's real
+    part on the comparison grid, NaN where it has none) and its reason: "unstable" when a resolved mode grows
+    (n > NEUTRAL_RATE); "unresolved" when a mode grows that is not resolved, or one that does not grow has a
+    growing counterpart (its sign not settled); "stable" otherwise: never stable beside a growing mode."""
+    growing = values.real > NEUTRAL_RATE
+    if np.any(growing & resolved):
+        k = int(np.argmax(np.where(growing & resolved, values.real, -np.inf)))
+        return "unstable", f"a resolved mode grows at n = {values[k].real * orbit_rate:+.4g} 1/s"
+    if np.any(growing):
+        k = int(np.argmax(np.where(growing, values.real, -np.inf)))
+        return "unresolved", (
+            f"a mode at {abs(values[k].imag) * orbit_rate:.4g} rad/s grows at n = {values[k].real * orbit_rate:+.4g} "
+            "1/s but is not resolved"
+        )
+    unsettled = ~growing & (np.nan_to_num(counterpart, nan=-np.inf) > NEUTRAL_RATE)
+    if np.any(unsettled):
+        k = int(np.argmax(np.where(unsettled, counterpart, -np.inf)))
+        here, there = values[k].real * orbit_rate, counterpart[k] * orbit_rate
+        return "unresolved", (
+            f"the mode at {abs(values[k].imag) * orbit_rate:.4g} rad/s decays here (n = {here:+.4g} 1/s) but grows "
+            f"on the coarser grid ({there:+.4g} 1/s)"
+        )
+    return "stable", f"no mode grows faster than {NEUTRAL_RATE:g} omega ({NEUTRAL_RATE * orbit_rate:.3g} 1/s)"
 
 
 def plane_blocks(model: TetherModel, jac: NDArray[np.float64]) -> list[tuple[Plane, NDArray[np.int64] | None]]:
@@ -262,17 +370,23 @@ def _coarse_spectra(coarse: TetherModel, state: NDArray[np.float64]) -> dict[Pla
     }
 
 
-def _resolved(values: NDArray[np.complex128], reference: NDArray[np.complex128] | None) -> NDArray[np.bool_]:
-    """Eigenvalues that persist, within RESOLUTION_TOLERANCE, on a grid with fewer nodes (`reference`, the
-    same block's eigenvalues there; None: all)."""
+def resolution(
+    values: NDArray[np.complex128], reference: NDArray[np.complex128] | None
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Which eigenvalues are resolved against `reference` (the same block's eigenvalues on the comparison
+    grid; None: all, each its own counterpart), and the real part of each one's counterpart there (NaN:
+    none within RESOLUTION_TOLERANCE |lambda|)."""
     if reference is None:
-        return np.ones(values.size, dtype=bool)
-    distance = np.min(np.abs(values[:, None] - reference[None, :]), axis=1)
-    matched = distance <= RESOLUTION_TOLERANCE * np.abs(values)
+        return np.ones(values.size, dtype=bool), values.real.copy()
+    distance = np.abs(values[:, None] - reference[None, :])
+    nearest = np.argmin(distance, axis=1)
+    matched = distance[np.arange(values.size), nearest] <= RESOLUTION_TOLERANCE * np.abs(values)
+    counterpart = np.where(matched, reference[nearest].real, np.nan)
     # a collocation resolves a band of low |lambda| (the frequency, for all but overdamped modes):
     # nothing above the first unmatched mode counts
     cutoff = np.min(np.abs(values[~matched])) if np.any(~matched) else np.inf
-    return matched & (np.abs(values) < cutoff)
+    settled = np.abs(values.real - counterpart) <= REAL_PART_TOLERANCE * np.abs(values.real) + NEUTRAL_RATE
+    return matched & (np.abs(values) < cutoff) & settled, counterpart
 
 
 def _eigenvectors(jac: NDArray[np.float64], values: NDArray[np.complex128]) -> NDArray[np.complex128]:
@@ -397,7 +511,10 @@ def stability_summary(result: StabilityResult) -> dict[str, object]:
     """The `tether eigen --json` object."""
     eq = result.equilibrium.summary()
     return {
+        "verdict": result.verdict,
         "stable": result.stable,
+        "reason": result.reason,
+        "nodes": result.nodes,
         "modes": [m.as_dict() for m in result.modes],
         "equilibrium": {k: eq[k] for k in ("x_l_m", "y_l_m", "tension_shuttle_N", "tension_subsatellite_N")},
         "max_real_1_s": result.max_real_1_s,

@@ -30,7 +30,7 @@ from tether_sim.core import (
 from tether_sim.core.steppers.selection import AUTO, choose_integrator
 
 from .modes import ModeKind
-from .stability import Neighbour, StabilityResult, analyse, coarse_nodes
+from .stability import NEUTRAL_RATE, VERDICTS, Neighbour, StabilityResult, analyse, coarse_nodes, next_nodes
 
 #: Most worker processes a sweep takes: beyond, the number is a mistake, not a machine.
 MAX_JOBS = 1024
@@ -63,6 +63,7 @@ class StabilityMap:
     first_real_1_s: NDArray[np.float64]  # shape (len(lengths), len(masses))
     first_imag_rad_s: NDArray[np.float64]
     max_real_1_s: NDArray[np.float64]  # over the resolved spectrum
+    verdict: NDArray[np.int32]  # the index in stability.VERDICTS; -1 where no equilibrium was found
     parameters: TetherParameters
 
     @property
@@ -81,17 +82,20 @@ STATUSES = ("ok", "invalid", "no_equilibrium", "not_converged", "refused")
 OK, INVALID, NO_EQUILIBRIUM, NOT_CONVERGED, REFUSED = range(len(STATUSES))
 #: Mode kinds by code (-1: no mode).
 MODE_KINDS: tuple[ModeKind, ...] = ("pendular", "longitudinal", "transverse")
-#: Converged maps: N is accepted when the first mode's real part at N and at RESOLUTION_RATIO N agree
-#: to CONVERGENCE_TOLERANCE of it (or both lie within the stability round-off of zero).
+#: Converged maps: N is accepted when the verdict at N is resolved (stability.decide) and the first mode's
+#: real part at N and at the grid before it agree to CONVERGENCE_TOLERANCE of it (or both lie within
+#: NEUTRAL_RATE of zero).
 CONVERGENCE_TOLERANCE = 1e-2
 #: Fewest nodes a converged map starts from.
 MIN_CONVERGED_NODES = 6
 #: The per-point record of a stability point: equilibrium, verdict and the first mode, then the
 #: modes' arrays (mode_real_1_s, mode_imag_rad_s, mode_kind, of length `modes`: the first in-plane modes).
 STABILITY_FIELDS = (
-    "first_real_1_s", "first_imag_rad_s", "max_real_1_s", "stable", "nodes",
-    "x_l_m", "y_l_m", "tension_shuttle_N", "tension_subsatellite_N",
+    "first_real_1_s", "first_imag_rad_s", "max_real_1_s", "max_real_unresolved_1_s", "verdict", "stable",
+    "nodes_used", "x_l_m", "y_l_m", "tension_shuttle_N", "tension_subsatellite_N",
 )  # fmt: skip
+#: The integer fields of the records (-1: none, a failed point); the rest are float64.
+INTEGER_FIELDS = ("verdict", "stable", "nodes_used")
 MODE_FIELDS = ("mode_real_1_s", "mode_imag_rad_s", "mode_kind")
 #: The per-run record of a Monte Carlo run.
 MONTECARLO_FIELDS = (
@@ -105,9 +109,7 @@ Record = dict[str, Any]
 def _failed(fields: Sequence[str], status: int, reason: str, modes: int = 0) -> Record:
     out: Record = {name: np.nan for name in fields}
     out.update(status=status, reason=reason)
-    if "stable" in out:
-        out["stable"] = -1
-        out["nodes"] = -1
+    out.update({name: -1 for name in INTEGER_FIELDS if name in out})
     if modes:
         out.update(mode_real_1_s=np.full(modes, np.nan), mode_imag_rad_s=np.full(modes, np.nan),
                    mode_kind=np.full(modes, -1))  # fmt: skip
@@ -125,7 +127,8 @@ def _stability_record(result: StabilityResult, nodes: int, modes: int) -> Record
         real[k], imag[k], kind[k] = mode.real_1_s, mode.imag_rad_s, MODE_KINDS.index(mode.kind)
     return {
         "first_real_1_s": first.real_1_s, "first_imag_rad_s": first.imag_rad_s,
-        "max_real_1_s": result.max_real_1_s, "stable": int(result.stable), "nodes": nodes,
+        "max_real_1_s": result.max_real_1_s, "max_real_unresolved_1_s": result.max_real_unresolved_1_s,
+        "verdict": VERDICTS.index(result.verdict), "stable": int(result.stable), "nodes_used": nodes,
         "x_l_m": eq["x_l_m"], "y_l_m": eq["y_l_m"], "tension_shuttle_N": eq["tension_shuttle_N"],
         "tension_subsatellite_N": eq["tension_subsatellite_N"], "status": OK, "reason": "",
         "mode_real_1_s": real, "mode_imag_rad_s": imag, "mode_kind": kind,
@@ -133,12 +136,15 @@ def _stability_record(result: StabilityResult, nodes: int, modes: int) -> Record
 
 
 def _analysed(
-    config: RunConfig, modes: int, neighbour: Neighbour | None = None
+    config: RunConfig,
+    modes: int,
+    neighbour: Neighbour | None = None,
+    comparison: tuple[TetherModel, StabilityResult] | None = None,
 ) -> tuple[TetherModel, StabilityResult] | Record:
     """The model and analysis of one configuration, or the failed record saying why there is none."""
     try:
         model = TetherModel(*config.model_key)
-        return model, analyse(model, modes=modes, neighbour=neighbour, plane="in")
+        return model, analyse(model, modes=modes, neighbour=neighbour, plane="in", comparison=comparison)
     except EquilibriumError as error:
         return _failed(STABILITY_FIELDS, NO_EQUILIBRIUM, f"no equilibrium: {error}", modes)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as error:
@@ -160,45 +166,37 @@ def stability_point(
     return _stability_record(result, config.discretization.nodes, modes), neighbour
 
 
-def _next_nodes(nodes: int) -> int:
-    """The smallest N' > N whose coarse grid has at least N nodes (so the last analysis is reused)."""
-    candidate = nodes + 1
-    while coarse_nodes(candidate) < nodes:
-        candidate += 1
-    return candidate
-
-
 def converged_point(config: RunConfig, start_nodes: int, max_nodes: int, modes: int = 1) -> Record:
-    """stability_point at the smallest N >= start_nodes whose first-mode real part agrees with the one
-    at coarse_nodes(N) to CONVERGENCE_TOLERANCE; status NOT_CONVERGED (the values at max_nodes kept)
-    when no N up to max_nodes does."""
+    """stability_point at the first N of start_nodes, next_nodes(start_nodes), ... whose verdict is resolved
+    and whose first-mode real part agrees with the grid before it to CONVERGENCE_TOLERANCE (each grid
+    compared with the last, as --nodes auto does); status NOT_CONVERGED (the values at max_nodes kept,
+    verdict unresolved or not) when no N up to max_nodes does."""
     grid = config.discretization
-    analyses: dict[int, StabilityResult | Record] = {}
 
-    def at(nodes: int) -> StabilityResult | Record:
-        if nodes not in analyses:
-            stencil = None if grid.stencil is None else min(grid.stencil, nodes)
-            analysed = _analysed(replace(config, discretization=replace(grid, nodes=nodes, stencil=stencil)), modes)
-            analyses[nodes] = analysed if isinstance(analysed, dict) else analysed[1]
-        return analyses[nodes]
+    def on(nodes: int) -> RunConfig:
+        stencil = None if grid.stencil is None else min(grid.stencil, nodes)
+        return replace(config, discretization=replace(grid, nodes=nodes, stencil=stencil))
 
     nodes = max(start_nodes, MIN_CONVERGED_NODES)
+    previous = _analysed(on(coarse_nodes(nodes)), modes)
+    if isinstance(previous, dict):
+        return previous
     while True:
-        fine, coarse = at(nodes), at(coarse_nodes(nodes))
-        if isinstance(fine, dict):
-            return fine
-        if not isinstance(coarse, dict):
-            a, b = fine.modes[0].eigenvalue, coarse.modes[0].eigenvalue
-            floor = 1e-10 * abs(a)  # the stability round-off (STABILITY_TOLERANCE) of |lambda|
-            if abs(a.real - b.real) <= max(CONVERGENCE_TOLERANCE * abs(a.real), floor):
-                return _stability_record(fine, nodes, modes)
+        analysed = _analysed(on(nodes), modes, comparison=previous)
+        if isinstance(analysed, dict):
+            return analysed
+        fine, coarse = analysed[1], previous[1]
+        a, b = fine.modes[0].eigenvalue.real, coarse.modes[0].eigenvalue.real
+        agree = abs(a - b) <= CONVERGENCE_TOLERANCE * abs(a) + NEUTRAL_RATE
+        if fine.verdict != "unresolved" and agree:
+            return _stability_record(fine, nodes, modes)
         if nodes >= max_nodes:
             out = _stability_record(fine, nodes, modes)
-            out.update(status=NOT_CONVERGED,
-                       reason=f"first-mode real part not within {CONVERGENCE_TOLERANCE:.0%} of N = "
-                       f"{coarse_nodes(nodes)} at N = {nodes} (the most allowed)")  # fmt: skip
+            why = fine.reason if fine.verdict == "unresolved" else (
+                f"first-mode real part not within {CONVERGENCE_TOLERANCE:.0%} of N = {coarse.nodes}")
+            out.update(status=NOT_CONVERGED, reason=f"{why} at N = {nodes} (the most allowed)")
             return out
-        nodes = min(_next_nodes(nodes), max_nodes)
+        previous, nodes = analysed, min(next_nodes(nodes), max_nodes)
 
 
 def montecarlo_run(config: RunConfig, duration_s: float, sample_s: float, integrator: str = AUTO) -> Record:

@@ -49,7 +49,7 @@ from tether_sim.nodes import params, serving
 from tether_sim.nodes.signals import StopRequest
 
 from ..core.spectrum import NotReadyError
-from ..core.stability import analyse, stability_summary
+from ..core.stability import analyse, analyse_auto, stability_summary
 from ..core.state_spectra import SIGNALS, StateSpectra
 
 #: variant name -> the option keys it overrides in the queried configuration
@@ -264,7 +264,8 @@ class AnalysisNode(Node):
             if busy:
                 return self._busy(response)
             config, modes = known or self.query_config(request, current_length_m)
-            key = (config.model_key, modes)  # pacing, integrator and perturbation do not change the answer
+            auto = "nodes" not in request.override_names  # N as --nodes auto chooses it
+            key = (config.model_key, modes, auto)  # pacing, integrator and perturbation do not change the answer
             with self._cache_lock:
                 self._requests[seen] = (config, modes)
                 while len(self._requests) > 4 * CACHE_SIZE:
@@ -283,7 +284,7 @@ class AnalysisNode(Node):
                     self.cache_misses += 1
                     computes = True
                     pending = self._pending[key] = Future()
-                    self._analyses.submit(self._analyse, key, config, modes, pending)
+                    self._analyses.submit(self._analyse, key, config, modes, auto, pending)
             note = "cached" if cached is not None else "computed" if computes else "joined an identical analysis"
             if cached is None:
                 outcome = await pending
@@ -304,15 +305,16 @@ class AnalysisNode(Node):
             response.success, response.message = False, str(error)
             return response
         report = conversions.report_to_msg(
-            self.stamp_s(), cached["stable"], cached["modes"], cached["equilibrium"],
-            config.to_mapping(), time.perf_counter() - start, self.frame_id,
+            self.stamp_s(), cached, config.with_values({"nodes": cached["nodes"]}).to_mapping(),
+            time.perf_counter() - start, self.frame_id,
         )  # fmt: skip
-        verdict = "stable" if cached["stable"] else "unstable"
         first = cached["modes"][0]
         response.success = True
         length = f"at l = {config.parameters.length_m / 1e3:.3f} km ({_length_source(request, current_length_m)})"
+        grid = f"N = {cached['nodes']}{', auto' if auto else ''}"
         response.message = (
-            f"{verdict} ({note}) {length}; first mode {first['real']:+.3e} 1/s, {first['imag']:.4e} rad/s"
+            f"{cached['verdict']} ({note}) {length}, {grid}: {cached['reason']}; first mode {first['real']:+.3e} 1/s, "
+            f"{first['imag']:.4e} rad/s"
         )
         response.report = report
         self.report_pub.publish(report)
@@ -332,9 +334,9 @@ class AnalysisNode(Node):
         )
         return response
 
-    def _analyse(self, key: tuple, config: RunConfig, modes: int, done: Future) -> None:
+    def _analyse(self, key: tuple, config: RunConfig, modes: int, auto: bool, done: Future) -> None:
         """On the analysis thread: the summary (or the exception) into `done`, cached; skipped when no client
-        of the service is left to take the answer (every one gave up)."""
+        of the service is left to take the answer (every one gave up).  auto: N as --nodes auto chooses it."""
         outcome: Any
         self._analysing.set()
         try:
@@ -342,7 +344,7 @@ class AnalysisNode(Node):
                 self.queries_abandoned += 1
                 raise AbandonedError("abandoned: no client of the service is left to take the answer")
             model = TetherModel(config.parameters, config.discretization, config.options)
-            outcome = stability_summary(analyse(model, modes=modes))
+            outcome = stability_summary(analyse_auto(model, modes=modes) if auto else analyse(model, modes=modes))
             with self._cache_lock:
                 self._cache[key] = outcome
                 while len(self._cache) > CACHE_SIZE:

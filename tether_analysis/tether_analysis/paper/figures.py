@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.colors import SymLogNorm
 from matplotlib.ticker import MaxNLocator
 
+from ..core.stability import VERDICTS
 from ..core.sweep import StabilityMap
 from ..output import atomic_output
 from .studies import ConvergenceStudy, GrowthStudy, SpectrumStudy
@@ -134,6 +135,7 @@ def plot_fig4(result: StabilityMap) -> plt.Figure:
         ax.contour(x, y, n, levels=[0.0], colors="k", linewidths=1.2)
         ax.plot([], [], "k-", label=r"$n = 0$")
         ax.legend(loc="upper left")
+    _mark_unresolved(ax, x, y, result.verdict)
     bar = fig.colorbar(mesh, ax=ax, ticks=_symlog_ticks(threshold, limit))
     bar.set_label(r"real part of the first eigenvalue $n$ [s$^{-1}$]")
     ax.xaxis.set_major_locator(MaxNLocator(4))
@@ -162,6 +164,14 @@ def plot_fig5(result: StabilityMap) -> plt.Figure:
     ax.set_ylabel(PI_M_PI_L)
     ax.set_title(r"Fig. 5: iso-$n$ lines [s$^{-1}$] (dashed: $n < 0$)")
     return fig
+
+
+def _mark_unresolved(ax: plt.Axes, x: np.ndarray, y: np.ndarray, verdict: np.ndarray) -> None:
+    """Open circles at the points whose verdict is unresolved (a growing mode the grid does not resolve)."""
+    unresolved = verdict == VERDICTS.index("unresolved")
+    if np.any(unresolved):
+        ax.plot(x[unresolved], y[unresolved], "o", mfc="none", mec="k", ms=3.5, mew=0.6, label="verdict unresolved")
+        ax.legend(loc="upper left")
 
 
 def _signed_decades(values: np.ndarray) -> list[float]:
@@ -242,11 +252,12 @@ def plot_fig8(study: GrowthStudy) -> plt.Figure:
 
 @_styled
 def plot_sweep_map(
-    x: np.ndarray, y: np.ndarray, n: np.ndarray, labels: tuple[str, str], resolution: str
+    x: np.ndarray, y: np.ndarray, n: np.ndarray, labels: tuple[str, str], resolution: str, verdict: np.ndarray
 ) -> plt.Figure:
     """A two-parameter stability map (tether map): the first mode's real part n on the grid x by y
     (n of shape (x.size, y.size), NaN where a point failed) in symmetric-log colours, the stability
-    boundary n = 0 drawn as a contour (Figs. 4-5), the discretization in the title."""
+    boundary n = 0 drawn as a contour (Figs. 4-5), the points whose verdict is unresolved marked (verdict:
+    the codes of stability.VERDICTS, same shape), the discretization in the title."""
     fig, ax = plt.subplots(figsize=(4.6, 3.6), layout="constrained")
     finite = n[np.isfinite(n)]
     limit = float(np.max(np.abs(finite))) if finite.size and np.any(finite) else 1.0
@@ -260,6 +271,7 @@ def plot_sweep_map(
         ax.legend(loc="upper left")
     if np.any(~np.isfinite(n)):
         ax.plot(gx[~np.isfinite(n)], gy[~np.isfinite(n)], "x", color="0.4", ms=3, label="failed point")
+    _mark_unresolved(ax, gx, gy, verdict)
     bar = fig.colorbar(mesh, ax=ax, ticks=_symlog_ticks(threshold, limit) if threshold < limit else None)
     bar.set_label(r"real part of the first eigenvalue $n$ [s$^{-1}$]")
     ax.set_xlabel(labels[0])

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 
 from tether_sim.core import AtmosphereOptions, Discretization
 
-from ..core.stability import analyse
+from ..core.stability import Verdict, analyse
 from .reference import TABLE3, Table3Row
 from .tables import TABLE3_GRID, case_model
 
@@ -38,7 +38,7 @@ class SolarRow:
 
     row: Table3Row
     first: dict[str, complex]
-    stable: dict[str, bool]
+    verdict: dict[str, Verdict]
 
     def record(self) -> dict[str, object]:
         return {
@@ -47,7 +47,8 @@ class SolarRow:
             "c_kg_s": self.row.damping_kg_s,
             "paper_first_real_1_s": self.row.first.real,
             "first": {
-                name: {"real_1_s": z.real, "imag_rad_s": z.imag, "stable": self.stable[name]}
+                name: {"real_1_s": z.real, "imag_rad_s": z.imag, "verdict": self.verdict[name],
+                       "stable": self.verdict[name] == "stable"}
                 for name, z in self.first.items()
             },
         }
@@ -62,11 +63,11 @@ def solar_table(
     levels = levels or solar_levels()
     out = []
     for row in rows:
-        first, stable = {}, {}
+        first, verdict = {}, {}
         for name, atmosphere in levels.items():
             model = case_model(row.length_km, row.mass_kg, row.damping_kg_s, grid, atmosphere=atmosphere)
             result = analyse(model, modes=1)
             first[name] = complex(result.modes[0].real_1_s, result.modes[0].imag_rad_s)
-            stable[name] = result.stable
-        out.append(SolarRow(row, first, stable))
+            verdict[name] = result.verdict
+        out.append(SolarRow(row, first, verdict))
     return out

@@ -118,6 +118,7 @@ def _row(grid: StabilityMap, i: int) -> StabilityMap:
     return replace(
         grid, lengths_m=grid.lengths_m[i : i + 1], first_real_1_s=grid.first_real_1_s[i : i + 1],
         first_imag_rad_s=grid.first_imag_rad_s[i : i + 1], max_real_1_s=grid.max_real_1_s[i : i + 1],
+        verdict=grid.verdict[i : i + 1],
     )  # fmt: skip
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from tether_sim.core import AtmosphereOptions, Discretization, ModelOptions, TetherModel, TetherParameters
 
 from ..core.modes import tip_components
-from ..core.stability import StabilityResult, analyse
+from ..core.stability import StabilityResult, Verdict, analyse
 from .reference import TABLE3, TABLE4, TABLE4_CASE, TABLE4_FREQUENCIES, Table3Row
 
 #: Table 3 is computed on this grid: the global polynomial on 24 Chebyshev nodes (frequencies
@@ -44,7 +44,7 @@ class Table3Comparison:
     row: Table3Row
     first: complex  # computed, 1/s + i rad/s
     longitudinal: complex
-    stable: bool
+    verdict: Verdict
 
     @staticmethod
     def _cells(ours: complex, paper: complex) -> dict[str, float | str]:
@@ -69,7 +69,7 @@ class Table3Comparison:
             ("long", self.longitudinal, self.row.longitudinal),
         ):
             out.update({f"{name}_{k}": v for k, v in self._cells(ours, paper).items()})
-        out["stable"] = "yes" if self.stable else "no"
+        out["verdict"] = self.verdict
         return out
 
 
@@ -82,7 +82,7 @@ def table3(grid: Discretization = TABLE3_GRID) -> list[Table3Comparison]:
     out = []
     for row in TABLE3:
         result = analyse(case_model(row.length_km, row.mass_kg, row.damping_kg_s, grid), modes=12)
-        out.append(Table3Comparison(row, _complex(result, None), _complex(result, "longitudinal"), result.stable))
+        out.append(Table3Comparison(row, _complex(result, None), _complex(result, "longitudinal"), result.verdict))
     return out
 
 

@@ -62,5 +62,6 @@ def stability_map(
         first_real_1_s=c["first_real_1_s"].reshape(shape),
         first_imag_rad_s=c["first_imag_rad_s"].reshape(shape),
         max_real_1_s=c["max_real_1_s"].reshape(shape),
+        verdict=c["verdict"].reshape(shape),
         parameters=config.parameters,
     )

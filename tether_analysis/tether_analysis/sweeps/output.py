@@ -16,7 +16,8 @@ from .parameters import SWEEP_PARAMETERS, parameter
 from .store import SweepStore
 
 #: The columns of `tether map --out FILE.csv`, in this order, then any other swept parameter (its
-#: RunConfig key, after mass_kg) and, for converged maps, the nodes of each point.
+#: RunConfig key, after mass_kg), for converged maps the nodes of each point, and the verdict's code
+#: (stability.VERDICTS: 0 stable, 1 unstable, 2 unresolved; -1 a failed point).
 MAP_COLUMNS = ("length_m", "mass_kg", "inv_Pi_l", "Pi_M_Pi_l", "first_real_1_s", "first_imag_rad_s", "max_real_1_s")
 
 
@@ -40,8 +41,10 @@ def map_table(store: SweepStore) -> tuple[str, np.ndarray]:
     columns += [c["first_real_1_s"], c["first_imag_rad_s"], c["max_real_1_s"]]
     header = ["length_m", "mass_kg", *extra, *MAP_COLUMNS[2:]]
     if store.work.kind == "converged":
-        columns.append(c["nodes"].astype(float))
+        columns.append(c["nodes_used"].astype(float))
         header.append("nodes")
+    columns.append(c["verdict"].astype(float))
+    header.append("verdict")
     return ",".join(header), np.column_stack(columns)
 
 
@@ -95,7 +98,7 @@ def plot_map(store: SweepStore, path: Path) -> Path:
     labels = (parameter(names[0]).label, parameter(names[1]).label)
     resolution = store.resolution()
     if store.work.kind == "converged":
-        used = store.columns["nodes"][store.columns["nodes"] > 0]
+        used = store.columns["nodes_used"][store.columns["nodes_used"] > 0]
         if used.size:
             resolution += f"; N used {used.min()}-{used.max()}"
-    return plot_sweep_map(x, y, n, labels, resolution, path)
+    return plot_sweep_map(x, y, n, labels, resolution, store.columns["verdict"].reshape(shape), path)

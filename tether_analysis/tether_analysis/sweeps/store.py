@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core.sweep import MODE_KINDS, STATUSES
+from ..core.stability import VERDICTS
+from ..core.sweep import INTEGER_FIELDS, MODE_KINDS, STATUSES
 from .design import Design
 from .parameters import parameter
 from .tasks import Chunk, ChunkResult, Work
@@ -36,7 +37,8 @@ TARGET_TASKS = 128
 MAX_CHUNK_POINTS = 200
 MIN_TASK_S = 0.25
 UNITS = {
-    "first_real_1_s": "1/s", "first_imag_rad_s": "rad/s", "max_real_1_s": "1/s", "x_l_m": "m", "y_l_m": "m",
+    "first_real_1_s": "1/s", "first_imag_rad_s": "rad/s", "max_real_1_s": "1/s", "max_real_unresolved_1_s": "1/s",
+    "x_l_m": "m", "y_l_m": "m",
     "tension_shuttle_N": "N", "tension_subsatellite_N": "N", "mode_real_1_s": "1/s", "mode_imag_rad_s": "rad/s",
     "peak_pitch_deg": "degree", "equilibrium_pitch_deg": "degree", "tension_min_N": "N", "tension_max_N": "N",
     "final_x_l_m": "m", "final_y_l_m": "m", "final_u_l_m_s": "m/s", "final_v_l_m_s": "m/s", "final_length_m": "m",
@@ -80,7 +82,7 @@ class SweepStore:
     def _schema(self) -> list[tuple[str, np.dtype, tuple[int, ...]]]:
         out = []
         for name in self.work.fields:
-            dtype = np.dtype(np.int32 if name in ("stable", "nodes") else np.float64)
+            dtype = np.dtype(np.int32 if name in INTEGER_FIELDS else np.float64)
             out.append((name, dtype, (self.points,)))
         for name in self.work.mode_fields:
             dtype = np.dtype(np.int8 if name == "mode_kind" else np.float64)
@@ -106,8 +108,8 @@ class SweepStore:
         base = self.work.base
         grid = f"{'global' if not base.get('stencil') else 'L = ' + str(base['stencil'])} {base.get('distribution')}"
         if self.work.kind == "converged":
-            return (f"N per point (first-mode real part within 1 % between N and 3N/4), from N = {base['nodes']} "
-                    f"to at most {self.work.max_nodes}, {grid}")  # fmt: skip
+            return (f"N per point (verdict resolved, first-mode real part within 1 % between N and 3N/4), from "
+                    f"N = {base['nodes']} to at most {self.work.max_nodes}, {grid}")  # fmt: skip
         return f"N = {base['nodes']} {grid}"
 
     # ------------------------------------------------------------------ Zarr
@@ -151,6 +153,8 @@ class SweepStore:
             attrs = {"units": UNITS[name]} if name in UNITS else {}
             if name == "mode_kind":
                 attrs = {"flag_meanings": " ".join(MODE_KINDS)}
+            if name == "verdict":  # -1: a failed point
+                attrs = {"flag_values": list(range(len(VERDICTS))), "flag_meanings": " ".join(VERDICTS)}
             arrays.append((name, dtype, shape, dims, {**attrs, **coordinates}))
         for name, dtype, shape, dims, attrs in arrays:
             if start == 0:

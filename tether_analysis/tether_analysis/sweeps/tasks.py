@@ -22,6 +22,7 @@ from tether_sim.core import Discretization, TetherModel, TetherParameters
 
 from ..core.stability import Neighbour
 from ..core.sweep import (
+    INTEGER_FIELDS,
     MODE_FIELDS,
     MONTECARLO_FIELDS,
     STABILITY_FIELDS,
@@ -186,7 +187,7 @@ def compute_chunk(work: Work, chunk: Chunk) -> ChunkResult:
         records.append(record)
     result = ChunkResult(chunk.index, chunk.start, compute_s=time.perf_counter() - start)
     for name in work.fields:
-        dtype = np.int32 if name in ("stable", "nodes") else np.float64
+        dtype = np.int32 if name in INTEGER_FIELDS else np.float64
         result.columns[name] = np.array([r[name] for r in records], dtype=dtype)
     for name in work.mode_fields:
         dtype = np.int8 if name == "mode_kind" else np.float64

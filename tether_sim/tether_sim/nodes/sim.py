@@ -3,7 +3,8 @@
 Publishes the tether state, markers and the force on the Shuttle at publish_rate_hz, /clock at
 clock_rate_hz (unless publish_clock is false), diagnostics at 1 Hz and its configuration latched;
 serves reset and pause; applies the latest reel command of tether/reel_command at each tick (the deployer's
-parameters bound it) and serves the tether/deploy action.  Every configuration parameter is a field of
+parameters bound it) and serves the tether/deploy action (every goal ends with its result: a failure of its
+bookkeeping aborts it, never the tick).  Every configuration parameter is a field of
 tether_msgs/msg/TetherConfig (plus the initial perturbation); a change is validated as a whole and applied
 at once, or rejected with the reason.  A key the node does not know stops the start, naming it.
 
@@ -32,11 +33,12 @@ any is published.
 from __future__ import annotations
 
 import array
+import contextlib
 import math
 import reprlib
 import threading
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -135,6 +137,9 @@ STEPPING_JOIN_S = 1.0
 EXECUTOR_THREADS = 4
 #: A deploy goal succeeds once the length is this close to its target, m.
 DEPLOY_TOLERANCE_M = 0.5
+#: Shortest wall time between two warnings of dropped or refused reel commands, s: a flood logs one a second.
+#: (rclpy keeps a call site's throttle: each call of one site passes the same.)
+REEL_WARNING_THROTTLE_S = 1.0
 #: The longest the sim waits for its subscribers before it starts anyway.
 START_HOLD_LIMIT_S = 30.0
 #: The node's own parameters (not part of the run's configuration), fixed at start-up.
@@ -362,7 +367,7 @@ class SimNode(Node):
                 if runner is self.runner and not runner.paused:
                     self._apply_reel_command(runner)
                 if runner is self.runner:
-                    self._follow_goal(runner)
+                    self._guard_goal(runner, lambda: self._follow_goal(runner))
             was_failed, dropped = bool(runner.failure), runner.dropped_s
             runner.advance(wall_dt, budget_s=TICK_BUDGET * self._timer_period)
             self.ticks += 1
@@ -389,12 +394,12 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ the reel
     def _on_reel_command(self, msg: ReelCommand) -> None:
-        """A command from any node: checked (a bad one is logged with the field and dropped), kept for the
-        next tick, which applies the latest."""
+        """A command from any node: checked (a bad one is dropped, logged with the field at most once per
+        REEL_WARNING_THROTTLE_S), kept for the next tick, which applies the latest."""
         try:
             self._received = conversions.checked_reel_command(msg)
         except conversions.MessageError as error:
-            self.get_logger().warning(f"reel command dropped: {error}")
+            self.get_logger().warning(f"reel command dropped: {error}", throttle_duration_sec=REEL_WARNING_THROTTLE_S)
 
     def _apply_reel_command(self, runner: SimulationRunner) -> None:
         """At the start of a tick: the latest command received becomes the reel's law (a fixed length is reeled
@@ -419,7 +424,8 @@ class SimNode(Node):
         self._reel_dirty = False
         mode = conversions.REEL_MODES[command.mode]
         if received is not None and self._goal is not None:
-            self._end_goal(runner, "abort", f"aborted: a reel command ({mode} {command.value:g}) took over the reel")
+            reason = f"aborted: a reel command ({mode} {command.value:g}) took over the reel"
+            self._guard_goal(runner, lambda: self._end_goal(runner, "abort", reason))
         try:
             law = config.commanded_reel(
                 mode, command.value, runner.length_m, max_rate_m_s=command.max_rate_m_s,
@@ -429,7 +435,8 @@ class SimNode(Node):
                 config.check_reelable(law)
                 runner.apply_reel(law)
         except ValueError as error:  # ConfigError among them
-            self.get_logger().warning(f"reel command refused ({mode} {command.value:g}): {error}")
+            self.get_logger().warning(f"reel command refused ({mode} {command.value:g}): {error}",
+                                      throttle_duration_sec=REEL_WARNING_THROTTLE_S)  # fmt: skip
             return
         if received is not None:
             self._command_t = now
@@ -512,20 +519,38 @@ class SimNode(Node):
         elif abs(runner.length_m - run.law.target_length_m) <= DEPLOY_TOLERANCE_M:
             self._end_goal(runner, "succeed", f"reached {runner.length_m:.2f} m", hold=True)
 
+    def _guard_goal(self, runner: SimulationRunner, bookkeeping: Callable[[], None]) -> None:
+        """The goal's bookkeeping in a tick: should it raise (a log call, a goal handle), the goal is aborted
+        with the reason (the reel holds) and the tick goes on."""
+        try:
+            bookkeeping()
+        except Exception as error:
+            reason = f"internal error in the deploy goal's bookkeeping: {error!r}"
+            with contextlib.suppress(Exception):  # the goal has its result even then: _end_goal releases it
+                self._end_goal(runner, "abort", f"aborted: {reason}", hold=True)
+            self.get_logger().error(reason)
+
     def _end_goal(self, runner: SimulationRunner, outcome: str, message: str, hold: bool = False) -> None:
+        """The running goal (if any) ends with `outcome`; its execute callback gets the result whatever fails
+        here."""
         run, self._goal = self._goal, None
         if run is None:
             return
-        if hold and not runner.failure:
-            runner.apply_reel(runner.config.commanded_reel("hold"))
-            self._command = ReelCommand(mode=ReelCommand.MODE_HOLD)
-            self._command_t, self.reel_mode = runner.sim_time_s, ReelCommand.MODE_HOLD
-        duration = runner.sim_time_s - run.start_s if run.started else 0.0
-        run.result = Deploy.Result(final_length_m=runner.length_m, duration_s=duration,
-                                   peak_pitch_rad=run.peak_pitch_rad, message=message)  # fmt: skip
-        run.outcome = outcome
-        (self.get_logger().info if outcome == "succeed" else self.get_logger().warning)(f"deploy goal {message}")
-        run.done.set()
+        try:
+            run.outcome = outcome
+            duration = runner.sim_time_s - run.start_s if run.started else 0.0
+            run.result = Deploy.Result(final_length_m=runner.length_m, duration_s=duration,
+                                       peak_pitch_rad=run.peak_pitch_rad, message=message)  # fmt: skip
+            if hold and not runner.failure:
+                runner.apply_reel(runner.config.commanded_reel("hold"))
+                self._command = ReelCommand(mode=ReelCommand.MODE_HOLD)
+                self._command_t, self.reel_mode = runner.sim_time_s, ReelCommand.MODE_HOLD
+            if outcome == "succeed":  # a call site per severity: rclpy refuses one that changes it
+                self.get_logger().info(f"deploy goal {message}")
+            else:
+                self.get_logger().warning(f"deploy goal {message}")
+        finally:
+            run.done.set()
 
     def _deploy_feedback(self, snap: Any) -> None:
         run = self._goal
@@ -585,7 +610,7 @@ class SimNode(Node):
             publisher.publish(msg)
         self._last_state_t = t
         self.states_published += 1
-        self._deploy_feedback(snap)
+        self._guard_goal(self.runner, lambda: self._deploy_feedback(snap))
 
     def _publish_config(self) -> None:
         self.config_pub.publish(conversions.config_to_msg(self.runner.config.to_mapping()))
