@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from tether_analysis.core import analyse
+from tether_analysis.core import analyse, analyse_auto
 from tether_analysis.nodes.analysis import QUERY_QOS
 from tether_msgs.msg import Spectrum, TetherState
 from tether_msgs.srv import QueryStability
@@ -70,7 +70,7 @@ def test_fifty_concurrent_queries_while_the_streams_flow(processes, graph, repor
         request = QueryStability.Request(
             use_live_config=live, override_names=names_, override_values=values, modes=modes
         )
-        cases.append((request, (length, mass, SIM_NODES if live else nodes, modes)))
+        cases.append((request, (length, mass, None if live else nodes, modes)))  # live: N as --nodes auto takes it
     cases += [(request, None) for request in INVALID]
     rng.shuffle(cases)
 
@@ -105,12 +105,15 @@ def test_fifty_concurrent_queries_while_the_streams_flow(processes, graph, repor
         assert answer.success, answer.message
         if expected not in offline:
             length, mass, nodes, modes = expected
-            config = RunConfig().with_values({"length_m": length, "subsatellite_mass_kg": mass, "nodes": nodes})
-            offline[expected] = analyse(TetherModel(config.parameters, config.discretization, config.options), modes)
+            config = RunConfig().with_values({"length_m": length, "subsatellite_mass_kg": mass,
+                                              "nodes": nodes or SIM_NODES})  # fmt: skip
+            model = TetherModel(config.parameters, config.discretization, config.options)
+            offline[expected] = analyse(model, modes) if nodes else analyse_auto(model, modes)
         result = offline[expected]
         np.testing.assert_allclose(answer.report.imag_rad_s, [m.imag_rad_s for m in result.modes], rtol=1e-9)
         np.testing.assert_allclose(answer.report.real_1_s, [m.real_1_s for m in result.modes], rtol=1e-9, atol=1e-15)
-        assert answer.report.config.nodes == expected[2] and list(answer.report.kinds) == [m.kind for m in result.modes]
+        assert answer.report.config.nodes == (expected[2] or SIM_NODES) and answer.report.nodes == result.nodes
+        assert list(answer.report.kinds) == [m.kind for m in result.modes]
         note = "computed" if "(computed)" in answer.message else "cached"  # cached, or joined the same analysis
         latencies[note].append(done[i] - sent[i])
         compute[note].append(answer.report.compute_time_s)

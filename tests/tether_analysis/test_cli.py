@@ -462,3 +462,12 @@ def test_every_output_of_a_map_gives_the_same_verdicts(capsys, tmp_path):
         assert answer["verdict"] == verdict and answer["stable"] == (verdict == "stable"), (length, mass)
         if any(m["real"] > 0 for m in answer["modes"]):
             assert verdict != "stable"
+
+
+def test_eigen_never_refuses_its_own_default_modes(capsys):
+    """The massless tether has 3 modes with imag >= 0 (6 states): the default --modes lists them all,
+    with no refusal and no note (a note is for a --modes the user gave)."""
+    code, out, err = in_process(capsys, "eigen", "--massless", "--json")
+    assert code == 0 and err == "", err
+    answer = json.loads(out)
+    assert len(answer["modes"]) == 3 and answer["verdict"] in ("stable", "unstable", "unresolved")

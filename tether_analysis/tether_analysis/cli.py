@@ -508,7 +508,7 @@ def cmd_eigen(args: argparse.Namespace) -> int:
         result = analyse_auto(model, modes=modes) if args.nodes == AUTO else analyse(model, modes=modes)
     except EquilibriumError as error:
         raise _no_equilibrium(model, error) from None
-    if len(result.modes) < modes:  # on stderr: --json keeps its output
+    if args.modes is not None and len(result.modes) < modes:  # on stderr: --json keeps its output
         print(
             f"tether eigen: note: --modes {modes}: the model has {len(result.modes)} modes "
             f"(N = {result.nodes}; more nodes give more), all listed",

@@ -28,7 +28,7 @@ float64 tension_shuttle_n
 # Equilibrium tension at the subsatellite, N.
 float64 tension_subsatellite_n
 
-# The configuration analysed.
+# The configuration analysed (its nodes as asked: the grid analysed has `nodes` below).
 TetherConfig config
 # Wall-clock time the analysis took (equilibrium and eigenvalues), s.
 float64 compute_time_s

@@ -65,7 +65,7 @@ def test_stability_query_live_config_matches_offline_and_is_cached(graph, suite)
     np.testing.assert_allclose(first.report.imag_rad_s, [m.imag_rad_s for m in offline.modes], rtol=1e-9)
     assert list(first.report.kinds) == [m.kind for m in offline.modes]
     assert list(first.report.planes) == [m.as_dict().get("plane", "in") for m in offline.modes]
-    assert first.report.config.nodes == first.report.nodes == offline.nodes and not first.report.stable
+    assert first.report.config.nodes == 12 and first.report.nodes == offline.nodes and not first.report.stable
     assert conversions.report_verdict(first.report) == offline.verdict == "unstable"
     assert list(first.report.resolved) == [m.resolved for m in offline.modes]
     second = call(node, client, QueryStability.Request(use_live_config=True, modes=5))

@@ -305,7 +305,7 @@ class AnalysisNode(Node):
             response.success, response.message = False, str(error)
             return response
         report = conversions.report_to_msg(
-            self.stamp_s(), cached, config.with_values({"nodes": cached["nodes"]}).to_mapping(),
+            self.stamp_s(), cached, config.to_mapping(),
             time.perf_counter() - start, self.frame_id,
         )  # fmt: skip
         first = cached["modes"][0]
