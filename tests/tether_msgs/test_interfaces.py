@@ -108,6 +108,11 @@ FIELDS = {
         "config": "tether_msgs/TetherConfig",
         "compute_time_s": "double",
         "planes": "sequence<string>",
+        "verdict": "uint8",
+        "reason": "string",
+        "nodes": "uint32",
+        "resolved": "sequence<boolean>",
+        "max_real_unresolved_1_s": "double",
     },
     QueryStability.Request: {
         "use_live_config": "boolean",

@@ -1,9 +1,11 @@
 # Stability of the equilibrium of a configuration: the eigenvalues of the linearization about it.
 
-# The verdict's values: no mode grows faster than 1e-9 omega (stable); a mode that the grid resolves grows
-# (unstable); a mode grows that the grid does not resolve, or the sign of one is not settled (unresolved).
+# The verdict's values.
+# No mode grows faster than 1e-9 omega.
 uint8 VERDICT_STABLE=0
+# A mode that the grid resolves grows.
 uint8 VERDICT_UNSTABLE=1
+# A mode grows that the grid does not resolve, or the sign of a mode's real part is not settled.
 uint8 VERDICT_UNRESOLVED=2
 
 # stamp = simulation time (or wall-clock time when no simulation runs) at which the report was made;
@@ -38,10 +40,12 @@ float64 compute_time_s
 # other. Appended after the fields of the planar version, whose CDR layout is unchanged.
 string[] planes
 
-# The verdict (VERDICT_*), what decided it, and N, the nodes of the grid analysed (under --nodes auto the
-# first N whose verdict is resolved). Appended after the fields of the version without a verdict.
+# The verdict (VERDICT_*). This field and those below are appended after the fields of the version without
+# a verdict, whose CDR layout is unchanged.
 uint8 verdict
+# What decided the verdict, in words.
 string reason
+# N, the nodes of the grid analysed (under --nodes auto, the first N whose verdict is resolved).
 uint32 nodes
 # Whether each mode is resolved (same length as real_1_s): the grid with 3/4 the nodes has it, its real
 # part within 5 %.
