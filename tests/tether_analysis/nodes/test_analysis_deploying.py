@@ -32,7 +32,8 @@ def test_a_query_while_deploying_answers_at_the_current_length(tether_suite):
     analysed = answer.report.config.length_m
     kilometres = float(re.search(r"at l = ([0-9.]+) km \(the current length\)", answer.message).group(1))
     assert abs(kilometres * 1e3 - analysed) <= 0.5, (answer.message, analysed)
-    assert analysed > start.length_m + 20.0 and answer.report.config.nodes == 8 and answer.report.nodes >= 16  # --nodes auto
+    assert analysed > start.length_m + 20.0 and answer.report.config.nodes == 8
+    assert answer.report.nodes >= 16  # the grid --nodes auto chose
     # the analysis node's latest state when it took the query: between the ones this client saw before and
     # after, give or take one state's travel (the two subscribers need not see a state at the same instant)
     recent = suite.states[-10:]  # a copy: the list grows meanwhile
