@@ -80,7 +80,7 @@ from tether_sim.core import (
     solve_equilibrium,
 )
 from tether_sim.core.parameters import TetherParameters
-from tether_sim.core.steppers.selection import choose_integrator
+from tether_sim.core.steppers.selection import auto_options, choose_integrator
 
 ORBIT = 2.0 * math.pi  # dimensionless time of one orbit
 TARGETS = {
@@ -337,7 +337,7 @@ def damped_orbit(out: dict, log: Callable[[str], None]) -> None:
     y0 = perturbed(model)
     integrator = choose_integrator(model, y0)
     make_stepper(integrator, model, y0).advance_to(1e-3)  # compiled loops loaded
-    stepper = make_stepper(integrator, model, y0)
+    stepper = make_stepper(integrator, model, y0, **auto_options(integrator))
     wall, _ = timed(lambda: stepper.advance_to(ORBIT))
     out.update(damped_orbit_wall_s=wall, damped_orbit_integrator=integrator)
     log(f"damped orbit (c = 2 kg/s, Kelvin-Voigt, N = 20): {integrator} {wall:.2f} s, {stepper.nsteps} steps")

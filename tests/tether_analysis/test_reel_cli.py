@@ -28,7 +28,7 @@ def test_simulate_reel_rate_reports_the_final_length(capsys, tmp_path):
     assert {"t_s", "length_m", "x_l_m", "y_l_m", "tension_min_N", "slack_nodes"} <= set(final)
     assert final["t_s"] == 300.0 and final["unstretched_length_m"] == pytest.approx(20600.0, rel=1e-9)
     assert final["reel_rate_m_s"] == pytest.approx(2.0) and 20600.0 < final["length_m"] < 20800.0
-    assert data["integrator"] == "dopri5" and data["reel"] == "constant rate 2 m/s"
+    assert data["integrator"] == "rosw3" and data["reel"] == "constant rate 2 m/s"
     assert data["equilibrium"]["stretched_length_m"] < 20200.0  # the equilibrium at the starting length
     history = np.genfromtxt(out_file, delimiter=",", names=True)
     assert history["unstretched_length_m"][0] == 20000.0

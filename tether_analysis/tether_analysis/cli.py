@@ -66,8 +66,10 @@ from tether_sim.core import (
 )
 from tether_sim.core.steppers.selection import (
     AUTO,
+    AUTO_OPTIONS,
     MAX_EXPLICIT_STEPS_PER_ORBIT,
     STIFF_INTEGRATOR,
+    auto_options,
     choose_integrator,
 )
 
@@ -388,7 +390,6 @@ def _parse_perturbation(items: Sequence[str]) -> Perturbation:
 
 
 #: What `--integrator auto` takes for a reeled run: adaptive, as the spectrum moves with the length.
-REELED_INTEGRATOR = "dopri5"
 
 
 def _reeled(model: TetherModel, y0: Any, spec: str) -> tuple[TetherModel, Any]:
@@ -418,12 +419,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise CliError(f"--perturb: {error}") from None
     if args.reel:  # the equilibrium above stays the fixed-length one, at the starting length
         model, y0 = _reeled(model, y0, args.reel)
-    if args.integrator == AUTO:
-        integrator = REELED_INTEGRATOR if model.reel is not None else choose_integrator(model, y0)
-    else:
-        integrator = args.integrator
+    integrator = choose_integrator(model, y0) if args.integrator == AUTO else args.integrator
+    options = auto_options(integrator) if args.integrator == AUTO else {}
     try:  # guarded (tether_sim.core.guards): stability limit, Jacobi budget, material bounds
-        stepper = make_stepper(integrator, model, y0, reference=eq.state)
+        stepper = make_stepper(integrator, model, y0, reference=eq.state, **options)
     except IntegrationError as error:
         raise CliError(f"refused at the start: {error}") from None
     except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:  # the equilibrium itself was usable
@@ -1056,15 +1055,17 @@ def make_parser() -> argparse.ArgumentParser:
         "--integrator",
         choices=(AUTO, *INTEGRATORS),
         default=AUTO,
-        help=f"time stepper; {AUTO} (default): rk4 where its stable step takes at most "
-        f"{MAX_EXPLICIT_STEPS_PER_ORBIT:.0e} steps per orbit, else {STIFF_INTEGRATOR} (damping makes the top of "
-        "the spectrum stiff: at N = 20, rk4 up to c = 2 kg/s, radau from c = 20 kg/s on)",
+        help=f"time stepper; {AUTO} (default): {STIFF_INTEGRATOR} at rtol {AUTO_OPTIONS[STIFF_INTEGRATOR]['rtol']:g} "
+        "for Kelvin-Voigt damping and reeled runs (the damped top of the spectrum and the reel's transport make "
+        f"them stiff), else rk4 where its stable step takes at most {MAX_EXPLICIT_STEPS_PER_ORBIT:.0e} steps per "
+        f"orbit, {STIFF_INTEGRATOR} where it does not",
     )
     p.add_argument(
         "--reel",
         metavar="LAW",
         help="reel the tether at the Shuttle: " + "; ".join(REEL_SPECS.values())
-        + f"; rates up to the deployer's {DEFAULT_MAX_REEL_RATE_M_S:g} m/s; {AUTO} integrates it with dopri5",
+        + f"; rates up to the deployer's {DEFAULT_MAX_REEL_RATE_M_S:g} m/s; {AUTO} integrates it with "
+        f"{STIFF_INTEGRATOR}",
     )
     p.add_argument("--out", help="write the time history (.csv or .npz)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -154,14 +154,23 @@ def test_damped_paper_case_integrators_agree(c, nodes, report):
     assert spread <= 1e-7 and tension_spread <= 1e-5
 
 
-def test_auto_takes_radau_where_damping_makes_rk4_costly():
-    """The stiff-safe choice of `tether simulate --integrator auto`: rk4 for the undamped case and the
-    paper's c = 2 kg/s at N = 20 (4e5 steps an orbit), radau once Kelvin-Voigt damping shrinks rk4's
-    stable step below 1/6e5 of an orbit (c = 20, 1e3)."""
-    from tether_sim.core.steppers.selection import choose_integrator
+def test_auto_takes_rosw3_for_kelvin_voigt_damping_and_reels_rk4_for_the_rest():
+    """The stiff-safe choice of `tether simulate --integrator auto`: rk4 for the undamped case (1.4e4 steps an
+    orbit) and the paper's damping law (c s-dot: no stiff top), rosw3 for any Kelvin-Voigt damping, whose
+    top modes are overdamped at rates of order Pi_d N^4 (rk4 needs 4e5 steps an orbit at c = 2 kg/s), and for
+    any reeled run; auto's tolerances come with it."""
+    from tether_sim.core import ReelLaw
+    from tether_sim.core.steppers.selection import auto_options, choose_integrator
 
     choices = {}
     for c in (0.0, 2.0, 20.0, 1e3):
         model = paper_case(c)
         choices[c] = choose_integrator(model, spectrum(model)[1].state)
-    assert choices == {0.0: "rk4", 2.0: "rk4", 20.0: "radau", 1e3: "radau"}
+    assert choices == {0.0: "rk4", 2.0: "rosw3", 20.0: "rosw3", 1e3: "rosw3"}
+    parameters = paper_case(2.0).parameters
+    paper_law = TetherModel(parameters, Discretization(20), ModelOptions(damping_model="paper"))
+    assert choose_integrator(paper_law, spectrum(paper_law)[1].state) == "rk4"
+    fixed = paper_case(0.0)
+    reeled = TetherModel(fixed.parameters, fixed.discretization, reel=ReelLaw("rate", rate_m_s=-1.0))
+    assert choose_integrator(reeled, reeled.reeled_start(spectrum(fixed)[1].state)) == "rosw3"
+    assert auto_options("rosw3") == {"rtol": 1e-4, "atol": 1e-7} and auto_options("rk4") == {}

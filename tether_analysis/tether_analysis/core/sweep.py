@@ -27,7 +27,7 @@ from tether_sim.core import (
     record,
     solve_equilibrium,
 )
-from tether_sim.core.steppers.selection import AUTO, choose_integrator
+from tether_sim.core.steppers.selection import AUTO, auto_options, choose_integrator
 
 from .modes import ModeKind
 from .stability import NEUTRAL_RATE, VERDICTS, Neighbour, StabilityResult, analyse, coarse_nodes, next_nodes
@@ -210,7 +210,8 @@ def montecarlo_run(config: RunConfig, duration_s: float, sample_s: float, integr
     try:
         y0 = config.perturbation.apply(model, eq.state)
         name = choose_integrator(model, y0) if integrator == AUTO else integrator
-        stepper = make_stepper(name, model, y0, reference=eq.state)
+        options = auto_options(name) if integrator == AUTO else {}
+        stepper = make_stepper(name, model, y0, reference=eq.state, **options)
         history = record(model, stepper, duration_s, sample_s)
     except (IntegrationError, ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
         return _failed(MONTECARLO_FIELDS, REFUSED, f"integration refused: {error}")

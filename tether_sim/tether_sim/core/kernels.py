@@ -103,14 +103,16 @@ def reel_data(reel: ScaledReel | None) -> tuple[int, NDArray[np.float64]]:
 
 
 @lru_cache(maxsize=32)
-def _grid_data(nodes: int, stencil: int, distribution: str) -> tuple[tuple[NDArray[Any], ...], NDArray[np.float64]]:
+def _grid_data(nodes: int, stencil: int, distribution: str) -> tuple[tuple[NDArray[Any], ...], ...]:
     """The kernel's arrays of one grid (built once per process): the CSR parts of D on the moving nodes (node 1
     is fixed), of D at the interior nodes, of D^T (the weak form) and of the interval integrals (C f)_k, the
     running sum of a banded matrix; s0 of the moving nodes and the quadrature weights; and d/d eta at the
-    moving nodes' Shuttle column (the reel's transport term)."""
-    from .model import grid_operators
+    moving nodes' Shuttle column, and the CSR parts and Shuttle column of the outflow operator (the reel's
+    transport term while paying out and while retrieving)."""
+    from .model import grid_operators, outflow_operator
 
     s0, derivative, cumulative = grid_operators(nodes, stencil, distribution)  # type: ignore[arg-type]
+    outflow = outflow_operator(nodes, stencil, distribution)  # type: ignore[arg-type]
     intervals = np.diff(np.asarray(cumulative), axis=0)
     operators = (
         *_csr(derivative[:, 1:]),
@@ -120,7 +122,8 @@ def _grid_data(nodes: int, stencil: int, distribution: str) -> tuple[tuple[NDArr
         np.ascontiguousarray(s0[1:]),
         np.ascontiguousarray(cumulative[-1]),
     )
-    return operators, np.ascontiguousarray(derivative[1:, 0])
+    shuttle, outflow_shuttle = np.ascontiguousarray(derivative[1:, 0]), np.ascontiguousarray(outflow[1:, 0])
+    return operators, (shuttle, *_csr(outflow[:, 1:]), outflow_shuttle)
 
 
 def compile_rhs(model: TetherModel) -> CompiledRhs | None:
@@ -135,7 +138,7 @@ def compile_rhs(model: TetherModel) -> CompiledRhs | None:
         model.damping_coefficient,
         p.altitude_m, p.length_m, p.sea_level_density_kg_m3, model.slack_width,
     ])  # fmt: skip
-    operators, shuttle_column = _grid_data(d.nodes, d.stencil_size, d.distribution)
+    operators, transport = _grid_data(d.nodes, d.stencil_size, d.distribution)
     data = (
         READING_CODES[model.options.reading],
         0 if model.options.planar else 1,
@@ -147,7 +150,7 @@ def compile_rhs(model: TetherModel) -> CompiledRhs | None:
         atmosphere.log_density,
         atmosphere.segment_slope,
         *reel_data(model.scaled_reel),
-        shuttle_column,
+        *transport,
     )
     try:  # compiles on first use (then loads from the cache): a numba that cannot compile it is left out
         state = np.zeros(model.state_size)
@@ -213,7 +216,7 @@ def _tether_rhs_impl(data, state):
     d/d eta and the transport terms.  The state is only read."""
     (reading, spatial, damping_model, scalars, df_p, df_i, df_v, di_p, di_i, di_v, dt_p, dt_i, dt_v, ci_p, ci_i, ci_v,
      s0_free, weights, masses, table_altitude, table_log_rho, table_slope, reel_code, reel_parameters,
-     exit_column) = data  # fmt: skip
+     exit_column, do_p, do_i, do_v, outflow_exit) = data  # fmt: skip
     pi_s, pi_m, pi_omega, pi_l = scalars[0], scalars[1], scalars[2], scalars[3]
     tether_drag, tip_drag, damping = scalars[4], scalars[5], scalars[6]
     altitude, length, slack_width = scalars[7], scalars[8], scalars[10]
@@ -383,9 +386,13 @@ def _tether_rhs_impl(data, state):
             pu = 0.0
             pv = 0.0
             pw = 0.0
-            for k in range(df_p[i + 1], df_p[i + 2]):  # d/d eta at node i + 2 over the moving nodes
-                j = df_i[k]
-                c = df_v[k]
+            # d/d eta at node i + 2 over the moving nodes: the collocation's paying out, the outflow operator's
+            # (upwind, TetherModel._rhs_reeled) retrieving
+            retrieving = reel_rate < 0.0
+            tp, ti, tv = (do_p, do_i, do_v) if retrieving else (df_p, df_i, df_v)
+            for k in range(tp[i + 1], tp[i + 2]):
+                j = ti[k]
+                c = tv[k]
                 px += c * state[j]
                 py += c * state[n + j]
                 pu += c * state[u0 + j]
@@ -393,7 +400,7 @@ def _tether_rhs_impl(data, state):
                 if spatial:
                     pz += c * state[z0 + j]
                     pw += c * state[w0 + j]
-            exit_rate = exit_column[i] * reel_rate
+            exit_rate = (outflow_exit[i] if retrieving else exit_column[i]) * reel_rate
             out[i] -= convect * px
             out[n + i] -= convect * py
             ax -= convect * (pu + exit_rate * xs[0])

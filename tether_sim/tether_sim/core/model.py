@@ -33,6 +33,7 @@ from .quadrature import (
     NodeDistribution,
     cumulative_integration_matrix,
     derivative_matrix,
+    forward_derivative_matrix,
     node_positions,
 )
 from .reel import ReelLaw, ScaledReel
@@ -54,6 +55,13 @@ COMPLEX_STEP = 1e-30
 #: tension exceeds EA times this width (2e-4 N for the paper's tether) is untouched by it.
 SLACK_STRAIN_WIDTH = 1e-8
 #: Entries a reeled state adds at its end: lambda = l/l0 and lambda-dot = l-dot/(omega l0).
+#: Nodes of the upwind derivative of the transport while retrieving (outflow_operator): order 2.  The
+#: collocation's own derivative there takes the Shuttle's material velocity at an outflow boundary, and its
+#: frozen spectrum grows (20 km / 1000 kg at -1 m/s, Chebyshev: max n 1.9 omega at N = 20, 8.4 at N = 40);
+#: with this one max n is 0.021 omega at N = 12 to 60 (global and L = 5), about l-dot / (2 l), the frozen
+#: growth of a shortening string's waves.  On L = 3 grids 3 forward nodes still grow with N (0.05 to 0.26
+#: omega at N = 12 to 60), 2 do not (0.018 at N = 60): they take 2.
+OUTFLOW_STENCIL = 3
 REEL_STATES = 2
 
 
@@ -226,6 +234,18 @@ def _column_colouring(jac: Array) -> ColumnColouring | bool:
 
 
 @lru_cache(maxsize=32)
+def outflow_operator(nodes: int, stencil: int, distribution: NodeDistribution) -> Array:
+    """d/d eta of the reel's transport while the tether is retrieved (read-only, cached): the forward
+    matrix (quadrature.forward_derivative_matrix) of OUTFLOW_STENCIL nodes, of 2 on grids of L = 3, upwind
+    for material carried toward the Shuttle, where it leaves the domain: it never takes the Shuttle's value,
+    which an outflow boundary must not impose."""
+    width = min(OUTFLOW_STENCIL if stencil > 3 else 2, nodes)
+    d = forward_derivative_matrix(node_positions(nodes, distribution), width)
+    d.setflags(write=False)
+    return d
+
+
+@lru_cache(maxsize=32)
 def grid_operators(nodes: int, stencil: int, distribution: NodeDistribution) -> tuple[Array, Array, Array]:
     """s0, the DQ derivative matrix D and the cumulative integration matrix C (read-only, cached)."""
     s0 = node_positions(nodes, distribution)
@@ -273,6 +293,8 @@ class TetherModel:
             self._d_free = self.derivative_matrix[:, 1:]  # node 1 is fixed at the origin
             self._d_interior = self.derivative_matrix[1:-1]
         self._s0_free = self.s0[-self.moving_nodes :]
+        reeled = self.reel is not None
+        self._outflow_rows = outflow_operator(d.nodes, d.stencil_size, d.distribution)[1:] if reeled else None
         self.quadrature_weights = self.cumulative_matrix[-1]
         if self.options.massless_tether:
             self.node_masses = np.array([1.0 / self.products.Pi_M])
@@ -579,10 +601,18 @@ class TetherModel:
                 a[-1] += pi.Pi_M * (drag - f[-1])
             column = (x.ndim - 1) * (1,)
             convect = (1.0 - self._s0_free).reshape(self._s0_free.shape + column) * (rate / length)
-            rows = self.derivative_matrix[1:]  # d/d eta at the moving nodes, over all N nodes
-            exit_column = rows[:, 0].reshape(rows[:, 0].shape + column)
-            position_rates = [v - convect * (rows[:, 1:] @ c) for v, c in zip(velocities, positions, strict=True)]
-            accelerations = [a - convect * (rows[:, 1:] @ v + exit_column * (rate * t[0]))
+            # d/d eta at the moving nodes, over all N nodes: the collocation's while paying out (inflow at the
+            # Shuttle, whose material velocity it takes), the upwind outflow operator while retrieving
+            retrieving = np.real(rate) < 0.0
+            rows, outflow = self.derivative_matrix[1:], self._outflow_rows
+
+            def carried(c: Array, shuttle: Array | float = 0.0) -> Array:
+                inflow = rows[:, 1:] @ c + rows[:, :1].reshape(rows[:, 0].shape + column) * shuttle
+                return np.where(retrieving, outflow[:, 1:] @ c + outflow[:, :1].reshape(inflow.shape[:1] + column)
+                                * shuttle, inflow)  # fmt: skip
+
+            position_rates = [v - convect * carried(c) for v, c in zip(velocities, positions, strict=True)]
+            accelerations = [a - convect * carried(v, rate * t[0])
                              for a, v, t in zip(accelerations, velocities, tangent, strict=True)]  # fmt: skip
             tension = tension[:1]
         reel = self.scaled_reel.acceleration_of(length, rate, tension[0])

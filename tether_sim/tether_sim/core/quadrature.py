@@ -107,6 +107,20 @@ def derivative_matrix(nodes: FloatArray, stencil: int) -> FloatArray:
     return d
 
 
+def forward_derivative_matrix(nodes: FloatArray, width: int) -> FloatArray:
+    """First-derivative matrix from each node and the width - 1 nodes after it (the last rows from the last
+    `width` nodes): upwind for a field carried toward the first node, whose values it never uses beyond
+    row 0; exact for polynomials of degree < width (Fornberg weights)."""
+    nodes = _checked_nodes(nodes)
+    count = nodes.size
+    _check_stencil(width, count)
+    d = np.zeros((count, count))
+    for i in range(count):
+        start = min(i, count - width)
+        d[i, start : start + width] = fornberg_weights(nodes[i], nodes[start : start + width], 1)[1]
+    return d
+
+
 def interpolation_matrix(nodes: FloatArray, targets: FloatArray, stencil: int) -> FloatArray:
     """P (T x N): (P f)_t is the Lagrange polynomial through the L adjacent nodes around targets[t] at it.
 
