@@ -27,7 +27,11 @@ the paper's altitude and subsatellite, full aerodynamics, planar) at N = 40 (L =
 kernel with each stepper that takes reeled runs, their tip and length errors against dopri5 at rtol 1e-11 beside
 them (`deploy_orbit_n40_<integrator>_tip_error_m`, `_length_error_m`), the fastest of the rows within 0.5 m of it
 under `deploy_orbit_n40_s` (rows under 1 s timed three times, the shortest counting), and the numpy/kernel ratio
-of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).
+of the same dopri5 steps (`deploy_kernel_speedup`, over the deployment's first 1/50 orbit).  `retrieval_orbit_n40_s`
+times one orbit of a 1 m/s retrieval from 20 km (the same tether, N = 40, L = 3 Chebyshev, planar, full aerodynamics)
+with the integrator and tolerances `auto` chooses, its tip and length errors against dopri5 at rtol 1e-10 beside it
+(`retrieval_tip_error_m`, `retrieval_length_error_m`; the row counts within 0.5 m), shortest of three.
+`damped_orbit_wall_s` is one orbit of the paper's damped case with the integrator and tolerances `auto` chooses.
 
 Sweeps run on Dask (tether_analysis.sweeps): the cost of a stability point against N in one process,
 one 30 x 30 map on a LocalCluster of one worker and of two (as `tether map` starts it, engine.local_cluster),
@@ -97,6 +101,8 @@ TARGETS = {
     "orbit_3d_over_planar_global": ("<=", 2.5),
     "eig_first5_n115_3d_s": ("<=", 0.05),
     "deploy_orbit_n40_s": ("<=", 0.1),
+    "retrieval_orbit_n40_s": ("<=", 0.2),
+    "damped_orbit_wall_s": ("<=", 0.2),
     "map30_s": ("<=", 60.0),
     "map100_n24_s": ("<=", 60.0),
     "dask_speedup_2_workers": (">=", 1.8),
@@ -337,8 +343,12 @@ def damped_orbit(out: dict, log: Callable[[str], None]) -> None:
     y0 = perturbed(model)
     integrator = choose_integrator(model, y0)
     make_stepper(integrator, model, y0).advance_to(1e-3)  # compiled loops loaded
-    stepper = make_stepper(integrator, model, y0, **auto_options(integrator))
-    wall, _ = timed(lambda: stepper.advance_to(ORBIT))
+    walls = []
+    for _ in range(REPEATS):  # the shortest of three
+        stepper = make_stepper(integrator, model, y0, **auto_options(integrator))
+        wall, _ = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
+        walls.append(wall)
+    wall = min(walls)
     out.update(damped_orbit_wall_s=wall, damped_orbit_integrator=integrator)
     log(f"damped orbit (c = 2 kg/s, Kelvin-Voigt, N = 20): {integrator} {wall:.2f} s, {stepper.nsteps} steps")
 
@@ -789,6 +799,41 @@ def deployment(out: dict, log: Callable[[str], None]) -> None:
         f"1/{ORBIT / DEPLOY_RATIO_SPAN:.0f} orbit of dopri5 steps: x{ratio.text()}")  # fmt: skip
 
 
+#: The retrieval row: 20 km hauled in at 1 m/s for one orbit (to 14.7 km), its reference dopri5 at this rtol.
+RETRIEVAL_START_M, RETRIEVAL_RATE_M_S, RETRIEVAL_REFERENCE_RTOL = 20000.0, -1.0, 1e-10
+
+
+def retrieval(out: dict, log: Callable[[str], None]) -> None:
+    """One orbit of a 1 m/s retrieval from 20 km at N = 40 (L = 3 Chebyshev), planar, full aerodynamics, with the
+    integrator and tolerances `auto` chooses, against dopri5 at rtol 1e-10."""
+    parameters = TetherParameters(length_m=RETRIEVAL_START_M)
+    grid = Discretization(40, 3, "chebyshev")
+    fixed = TetherModel(parameters, grid, PLANAR)
+    model = TetherModel(parameters, grid, PLANAR, reel=ReelLaw("rate", rate_m_s=RETRIEVAL_RATE_M_S))
+    y0 = model.reeled_start(solve_equilibrium(fixed).state)
+    integrator = choose_integrator(model, y0)
+    make_stepper(integrator, model, y0).advance_to(1e-3)  # compiled loops loaded
+    exact = make_stepper("dopri5", model, y0, rtol=RETRIEVAL_REFERENCE_RTOL,
+                         atol=1e-2 * RETRIEVAL_REFERENCE_RTOL).advance_to(ORBIT)  # fmt: skip
+    walls = []
+    for _ in range(REPEATS):
+        stepper = make_stepper(integrator, model, y0, **auto_options(integrator))
+        wall, y = timed(lambda stepper=stepper: stepper.advance_to(ORBIT))
+        walls.append(wall)
+    tip_error = float(np.abs(tip_m(model, y) - tip_m(model, exact)).max())
+    length_error = abs(y[-2] - exact[-2]) * RETRIEVAL_START_M
+    within = max(tip_error, length_error) <= DEPLOY_TOLERANCE_M
+    out.update(retrieval_orbit_n40_s=min(walls) if within else math.inf, retrieval_orbit_n40_integrator=integrator,
+               retrieval_orbit_n40_steps=stepper.nsteps, retrieval_tip_error_m=tip_error,
+               retrieval_length_error_m=length_error, retrieval_final_length_m=y[-2] * RETRIEVAL_START_M)  # fmt: skip
+    log(f"one orbit of a {RETRIEVAL_RATE_M_S:g} m/s retrieval from {RETRIEVAL_START_M / 1e3:g} km, N = 40, L = 3 "
+        f"Chebyshev, planar: {integrator} {min(walls):.3f} s, {stepper.nsteps} steps, length "
+        f"{y[-2] * RETRIEVAL_START_M:.1f} m; against dopri5 at rtol {RETRIEVAL_REFERENCE_RTOL:g}: "
+        f"tip {tip_error:.3g} m, "
+        f"length {length_error:.3g} m"
+        f"{'' if within else f' (beyond {DEPLOY_TOLERANCE_M:g} m: not counted)'}")  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -817,6 +862,7 @@ def main() -> int:
     if "reel" in chosen:
         log("== deployment (reeled kernel)")
         deployment(out, log)
+        retrieval(out, log)
     if "sweeps" in chosen:
         log("== sweeps on Dask")
         sweeps(out, log)

@@ -99,3 +99,21 @@ def test_a_reeled_runner_steps_and_reports_the_length():
     assert snapshot.s0_m[-1] == pytest.approx(snapshot.unstretched_length_m)
     fixed = SimulationRunner(config).snapshot()
     assert fixed.unstretched_length_m == 80000.0 and fixed.reel_rate_m_s == 0.0
+
+
+@pytest.mark.parametrize(
+    ("length_km", "spec", "reason"),
+    [
+        ("1", "to=20,5", "the profile pays out at up to 0.05 m/s^2, but the gravity gradient pulls the subsatellite "
+                         "out at 3 omega^2 l = 0.0042 m/s^2 at l = 1 km: the tether would go slack at once"),
+        ("1", "exponential=0.0025", "the exponential law pays out at l-dd = k^2 l = 0.00625 m/s^2"),
+    ],
+)
+def test_a_payout_faster_than_the_gravity_gradient_pulls_is_refused_before_the_first_step(capsys, length_km, spec,
+                                                                                          reason):  # fmt: skip
+    """M (3 omega^2 l - a) would be the tension: negative from the start, a slack tether, not a run; the
+    refusal names the physics and the shortest start that works (11.9 km for the profile's 0.05 m/s^2)."""
+    code, out, err = simulate(capsys, "--length-km", length_km, "--duration-s", "10", "--reel", spec)
+    assert code == 2 and out == "" and reason in err and "or longer" in err
+    code, _, err = simulate(capsys, "--length-km", "12", "--duration-s", "10", "--reel", "to=20,5")
+    assert code == 0, err

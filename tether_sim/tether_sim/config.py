@@ -253,6 +253,20 @@ class RunConfig:
                        rate_m_s=rate_limit, tension_min_n=low, tension_max_n=high)  # fmt: skip
 
 
+def _check_pull(parameters: TetherParameters, acceleration_m_s2: float, what: str) -> None:
+    """ConfigError("reel", ...) for a payout that accelerates faster than the gravity gradient pulls the
+    subsatellite out at the start, 3 omega^2 l: the tension M (3 omega^2 l - l-dd) would be negative at once (the
+    tether slack from the first step, which the collocated reading cannot carry)."""
+    w, length = parameters.orbit_rate_rad_s, parameters.length_m
+    pull = 3.0 * w * w * length
+    if acceleration_m_s2 > pull:
+        shortest = acceleration_m_s2 / (3.0 * w * w)
+        raise ConfigError("reel", f"{what} {acceleration_m_s2:.3g} m/s^2, but the gravity gradient pulls the "
+                                  f"subsatellite out at 3 omega^2 l = {pull:.3g} m/s^2 at l = {length / 1e3:g} km: "
+                                  f"the tether would go slack at once (tension M (3 omega^2 l - a) < 0); start from "
+                                  f"{shortest / 1e3:.3g} km or longer")  # fmt: skip
+
+
 def _reel_law(spec: str, parameters: TetherParameters, limit: float) -> ReelLaw:
     """The ReelLaw of one spec, checked against the geometry and the deployer's rate limit."""
     kind, _, text = str(spec).partition("=")
@@ -288,12 +302,18 @@ def _reel_law(spec: str, parameters: TetherParameters, limit: float) -> ReelLaw:
         if k == 0:
             raise ConfigError("reel", "exponential=0 holds the length: leave --reel out for a fixed length")
         rate(k * parameters.length_m, "the starting rate k l0 =")
-        return ReelLaw("exponential", exponential_per_s=k, rate_m_s=limit)
+        law = ReelLaw("exponential", exponential_per_s=k, rate_m_s=limit)
+        if k > 0:
+            _check_pull(parameters, k * k * parameters.length_m, "the exponential law pays out at l-dd = k^2 l =")
+        return law
     if kind == "to":
         target, speed = length(numbers[0]), numbers[1]
         if not speed > 0:
             raise ConfigError("reel", f"the profile's rate must be > 0 m/s, got {speed:g}")
-        return ReelLaw("to", target_length_m=target, rate_m_s=rate(speed, "the rate"))
+        law = ReelLaw("to", target_length_m=target, rate_m_s=rate(speed, "the rate"))
+        if target > parameters.length_m:
+            _check_pull(parameters, law.acceleration_m_s2, "the profile pays out at up to")
+        return law
     tension, gain, damping, target = numbers[0], numbers[1], numbers[2], length(numbers[3])
     if tension < 0 or gain < 0 or damping < 0:
         raise ConfigError("reel", f"T_N, K_L and K_D must be >= 0, got {_Shown().repr(spec)}")

@@ -173,4 +173,4 @@ def test_auto_takes_rosw3_for_kelvin_voigt_damping_and_reels_rk4_for_the_rest():
     fixed = paper_case(0.0)
     reeled = TetherModel(fixed.parameters, fixed.discretization, reel=ReelLaw("rate", rate_m_s=-1.0))
     assert choose_integrator(reeled, reeled.reeled_start(spectrum(fixed)[1].state)) == "rosw3"
-    assert auto_options("rosw3") == {"rtol": 1e-4, "atol": 1e-7} and auto_options("rk4") == {}
+    assert auto_options("rosw3") == {"rtol": 1e-4, "atol": 1e-6} and auto_options("rk4") == {}

@@ -76,22 +76,28 @@ def rigid_rod_pitch(parameters: TetherParameters, length_of, rate_of, times: np.
 
 
 def test_massive_retrieval_converges_in_n_and_follows_the_rigid_rod(report):
-    """20 -> 12 km at 1 m/s, the integrator `auto` takes (rosw3, rtol 1e-4): the final pitch and the Shuttle's
-    tension at N = 12, 20, 40, 60 agree to 3.4e-3 N and 3e-5 deg (N = 12), 2.3e-4 N (N >= 20: the integrator's
-    tolerance, spectral convergence in N already reached).  The pitch is the rigid massive rod's to 0.09 deg
-    (1.8 %: the tether's 0.25 % stretch and its bow under the Coriolis load, which the rod has not) and
-    0.18 deg above Hill's massless pendulum: the tether mass (mu = m l / M = 0.115 to 0.069) adds to the
-    Coriolis torque mu/6 of it.  Before the outflow operator, the run failed at 910 s at N = 40."""
-    finals = {}
+    """20 -> 12 km at 1 m/s.  With the integrator and tolerances `auto` takes (rosw3, rtol 1e-4, atol 1e-6): the
+    final pitch and the Shuttle's tension at N = 12, 20, 40, 60 agree to 6.5e-5 deg and 1.4e-2 N (3e-4 of it,
+    the integrator's tolerance); at rtol 1e-7 N = 12 and 20 agree to 3e-4 N and 5e-6 deg (the spatial error,
+    spectral in N).  The pitch is the rigid massive rod's to 0.09 deg (1.8 %: the tether's 0.25 % stretch and
+    its bow under the Coriolis load, which the rod has not) and 0.18 deg above Hill's massless pendulum: the
+    tether mass (mu = m l / M = 0.115 to 0.069) adds mu/6 to the Coriolis torque.  Before the outflow
+    operator, the run failed at 910 s at N = 40."""
+    finals, tight = {}, {}
     for nodes in (12, 20, 40, 60):
         model, start = reeled(nodes)
         name = choose_integrator(model, start)
-        stepper = make_stepper(name, model, start, reference=start, **auto_options(name))
-        end = stepper.advance_to(DURATION_S * CASE.orbit_rate_rad_s)
-        assert model.unstretched_length(end) * CASE.length_m == pytest.approx(12e3, rel=1e-9)
-        pitch = math.degrees(math.atan2(end[model.layout.tip("y")], end[model.layout.tip("x")]))
-        finals[nodes] = (pitch, float(model.tension(end)[0]) * CASE.tension_scale_n, float(np.min(model.tension(end))))
-        assert name == "rosw3" and finals[nodes][2] > 0
+        assert name == "rosw3"
+        settings = [("auto", auto_options(name))]
+        if nodes <= 20:
+            settings.append(("tight", {"rtol": 1e-7, "atol": 1e-10}))
+        for kind, options in settings:
+            stepper = make_stepper(name, model, start, reference=start, **options)
+            end = stepper.advance_to(DURATION_S * CASE.orbit_rate_rad_s)
+            assert model.unstretched_length(end) * CASE.length_m == pytest.approx(12e3, rel=1e-9)
+            assert np.min(model.tension(end)) > 0
+            pitch = math.degrees(math.atan2(end[model.layout.tip("y")], end[model.layout.tip("x")]))
+            (finals if kind == "auto" else tight)[nodes] = (pitch, float(model.tension(end)[0]) * CASE.tension_scale_n)
     pitches = np.array([f[0] for f in finals.values()])
     tensions = np.array([f[1] for f in finals.values()])
     rate = RETRIEVAL.rate_m_s
@@ -99,8 +105,10 @@ def test_massive_retrieval_converges_in_n_and_follows_the_rigid_rod(report):
                                               np.array([0.0, DURATION_S]), massive)[-1])
                  for massive in (True, False))  # fmt: skip
     report(f"N = 12, 20, 40, 60: pitch {', '.join(f'{p:.6f}' for p in pitches)} deg (rigid rod {rod:.4f}, Hill "
-           f"{hill:.4f}); Shuttle tension {', '.join(f'{t:.5f}' for t in tensions)} N")  # fmt: skip
-    assert np.ptp(pitches) < 1e-4 and abs(tensions[0] - tensions[-1]) < 1e-2 and np.ptp(tensions[1:]) < 1e-3
+           f"{hill:.4f}); Shuttle tension {', '.join(f'{t:.5f}' for t in tensions)} N; at rtol 1e-7, N = 12 and 20: "
+           f"{tight[12][1]:.6f} and {tight[20][1]:.6f} N")  # fmt: skip
+    assert np.ptp(pitches) < 2e-4 and np.ptp(tensions) < 0.05
+    assert abs(tight[12][1] - tight[20][1]) < 2e-3 and abs(tight[12][0] - tight[20][0]) < 1e-4
     assert abs(pitches[-1] - rod) < 0.12 and pitches[-1] - hill > 0.1
     hanging = 3 * CASE.orbit_rate_rad_s**2 * (1000.0 * 12e3 + CASE.linear_density_kg_m * 12e3**2 / 2)
     assert tensions[-1] == pytest.approx(hanging, rel=0.05)  # the straight hanging tether at 12 km: 3.3 % above
