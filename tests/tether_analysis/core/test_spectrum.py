@@ -258,3 +258,25 @@ def test_libration_and_fast_oscillation_over_three_orbits(report):
         )
         assert error < 0.1
         assert peak.amplitude == pytest.approx(amplitude, rel=0.03)
+
+
+def test_blackman_harris_finds_a_weak_line_beside_a_strong_one_where_hann_finds_sidelobes():
+    """A line 70 dB below another, 12 bins away (Fig. 7's pendular and elastic peaks): through the 4-term
+    Blackman-Harris window (sidelobes below -92 dB) the two lines are the only peaks above -80 dB beyond the
+    mean's main lobe, each on its frequency; through Hann the strong line's sidelobes (-41 dB at 3.5 bins, ...)
+    come out as peaks too."""
+    dt, n = 10.0, 1024
+    resolution = 2 * np.pi / (n * dt)
+    strong, weak = 40.3 * resolution, 52.3 * resolution
+    found = {}
+    for window in ("blackman_harris", "hann"):
+        estimator = StreamingSpectrum(dt, n, zero_pad=4, max_peaks=20, peak_threshold=1e-4, window=window,
+                                      detrend="mean")
+        for t in np.arange(n) * dt:
+            estimator.add(float(t), float(np.sin(strong * t) + 10**-3.5 * np.sin(weak * t)))
+        found[window] = [p for p in estimator.spectrum().peaks if p.omega > 5 * resolution]  # not the mean's lobe
+    lines = found["blackman_harris"]
+    assert len(lines) == 2
+    assert abs(lines[0].omega - strong) < 0.01 * resolution and abs(lines[1].omega - weak) < 0.15 * resolution
+    assert lines[1].amplitude == pytest.approx(10**-3.5, rel=0.05)
+    assert len(found["hann"]) > 2

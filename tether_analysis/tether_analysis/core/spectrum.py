@@ -29,12 +29,14 @@ import numpy as np
 from numpy.fft import rfft
 from numpy.typing import NDArray
 
-#: Local maxima closer than this many resolution bins to a larger peak are taken for its window
-#: sidelobes (Hann: main lobe +-2 bins, first sidelobe at ~2.5 bins, -31 dB) and not reported.
-SIDELOBE_BINS = 3.0
-
 Detrend = Literal["none", "mean", "linear"]
-Window = Literal["hann", "rectangular"]
+Window = Literal["hann", "rectangular", "blackman_harris"]
+#: Local maxima closer than this many resolution bins to a larger peak are taken for its window's main lobe or
+#: first sidelobes and not reported (Hann: main lobe +-2 bins, first sidelobe at ~2.5 bins, -31 dB, the second at
+#: 3.5 bins, -41 dB; the 4-term Blackman-Harris window: main lobe +-4 bins, every sidelobe below -92 dB).
+SIDELOBE_BINS: dict[Window, float] = {"hann": 3.0, "rectangular": 3.0, "blackman_harris": 4.5}
+#: The 4-term Blackman-Harris window's coefficients (Harris 1978, minimum 4-term: -92 dB sidelobes).
+BLACKMAN_HARRIS = (0.35875, 0.48829, 0.14128, 0.01168)
 
 
 class NotReadyError(RuntimeError):
@@ -77,7 +79,10 @@ def _is_int(value: object) -> bool:
 def _window(kind: Window, size: int) -> NDArray[np.float64]:
     if kind == "rectangular":
         return np.ones(size)
-    return 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(size) / size)  # periodic Hann
+    phase = 2.0 * np.pi * np.arange(size) / size  # periodic windows
+    if kind == "blackman_harris":
+        return sum((-1) ** k * a * np.cos(k * phase) for k, a in enumerate(BLACKMAN_HARRIS))
+    return 0.5 - 0.5 * np.cos(phase)
 
 
 class StreamingSpectrum:
@@ -85,14 +90,14 @@ class StreamingSpectrum:
 
     dt: resampling interval (s). buffer_samples: window length, the capacity of the ring buffer of
     uniform samples. segment_samples: Welch segment length (default: the whole buffer, no averaging),
-    segments overlapping by `overlap` and aligned on the most recent sample; their number follows
-    from the buffer. detrend: per segment, none, mean or linear (least squares). window: Hann or
-    rectangular. zero_pad: integer factor on the transform length. max_gap (s, default 10 dt): a
-    sample arriving more than max_gap after the previous one resets the buffer and restarts the grid
-    at its own time, rather than interpolating across the gap. Peaks: local maxima of at least
-    peak_threshold times the largest non-DC amplitude, at most max_peaks, none within SIDELOBE_BINS
-    resolution bins of a larger one, located by quadratic interpolation of the log-amplitude on the
-    three bins around each maximum.
+    segments overlapping by `overlap` and aligned on the most recent sample; their number follows from the
+    buffer. detrend: per segment, none, mean or linear (least squares). window: Hann, rectangular or the 4-term
+    Blackman-Harris (for peaks 80 dB below the largest). zero_pad: integer factor on the transform length.
+    max_gap (s, default 10 dt): a sample arriving more than max_gap after the previous one resets the buffer and
+    restarts the grid at its own time, rather than interpolating across the gap. Peaks: local maxima of at least
+    peak_threshold times the largest non-DC amplitude, at most max_peaks, none within the window's SIDELOBE_BINS
+    resolution bins of a larger one, located by quadratic interpolation of the log-amplitude on the three bins
+    around each maximum.
     """
 
     def __init__(
@@ -138,6 +143,7 @@ class StreamingSpectrum:
         self.segment_samples = int(segment)
         self.step = int(step)
         self.detrend: Detrend = detrend
+        self.window: Window = window
         self.zero_pad = int(zero_pad)
         self.max_gap = float(gap)
         self.peak_threshold = float(peak_threshold)
@@ -272,7 +278,7 @@ class StreamingSpectrum:
         is_max = (a[inner] > a[inner - 1]) & (a[inner] >= a[inner + 1]) & (a[inner] >= self.peak_threshold * top)
         candidates = inner[is_max]
         found: list[int] = []
-        guard = SIDELOBE_BINS * self.zero_pad  # in grid bins
+        guard = SIDELOBE_BINS[self.window] * self.zero_pad  # in grid bins
         for k in candidates[np.argsort(a[candidates])[::-1]]:
             if all(abs(k - j) > guard for j in found):  # a window sidelobe of a larger peak is no peak
                 found.append(int(k))

@@ -147,10 +147,12 @@ def regenerate(out: Path, quick: bool = False, jobs: int | None = None, echo: Ca
     )
     say(
         f"Fig. 7: distance between the two largest peaks {s1:.4e} rad/s without drag, {s2:.4e} with "
-        f"({s2 / s1 - 1:+.2%}).",
+        f"({s2 / s1 - 1:+.2%}), through a 4-term Blackman-Harris window (sidelobes below -92 dB).",
         "The paper's second claim (that the distance between the first two large peaks decreases sensibly with "
-        "aerodynamics) is not reproduced: here both peaks keep their distance; open question (the paper does not "
-        "say how it perturbed the equilibrium).",
+        "aerodynamics) is not reproduced: the two largest peaks are the pendular mode and the first longitudinal "
+        "one in both cases, and they keep their distance. (Through a Hann window the second largest 'peak' was "
+        "the pendular peak's own sidelobe, 3.5 bins away, which the measurement no longer takes.) Open question: "
+        "the paper does not say how it perturbed the equilibrium, nor which window it used.",
     )
     findings["fig7_amplified"] = claims.amplified
     findings["fig7_separation_change"] = s2 / s1 - 1

@@ -150,9 +150,15 @@ def rotated_line(state: NDArray[np.float64], model: TetherModel, angle_rad: floa
     return out
 
 
+#: Fig. 7's peaks: down to this fraction of the largest (-80 dB), above the Blackman-Harris window's sidelobes
+#: (-92 dB).  With a Hann window the pendular peak's second and third sidelobes (-41 dB at +-3.5 bins, -62 dB at
+#: 7.5) were the "second largest peaks" and the elastic modes' peaks (-66 dB) lay beneath them.
+FIG7_PEAK_THRESHOLD = 1e-4
+
+
 def fig7_spectra(orbits: float = 10.0, sample_s: float = 10.0) -> list[SpectrumStudy]:
     """Fig. 7: spectra of y_l(t) - y_l(0) after a rigid rotation of the equilibrium line, without (case 1)
-    and with (case 2) aerodynamics."""
+    and with (case 2) aerodynamics, through a 4-term Blackman-Harris window."""
     out = []
     for label, options in (("case 1: C_d = C_D = 0", NO_AERO), ("case 2: C_d = C_D = 2", PAPER)):
         model = TetherModel(paper_parameters(80.0, 1000.0), RUN_GRID, options)
@@ -163,7 +169,8 @@ def fig7_spectra(orbits: float = 10.0, sample_s: float = 10.0) -> list[SpectrumS
             model, make_stepper("rk4", model, y0, reference=stability.equilibrium.state), duration, sample_s
         )
         signal = history.tip_y_m - history.tip_y_m[0]
-        estimator = StreamingSpectrum(sample_s, signal.size, zero_pad=4, max_peaks=12, peak_threshold=0.002)
+        estimator = StreamingSpectrum(sample_s, signal.size, zero_pad=4, max_peaks=12,
+                                      peak_threshold=FIG7_PEAK_THRESHOLD, window="blackman_harris")  # fmt: skip
         for t, value in zip(history.time_s, signal, strict=True):
             estimator.add(float(t), float(value))
         out.append(SpectrumStudy(label, history.time_s, history.tip_y_m, estimator.spectrum(), stability))
@@ -325,7 +332,7 @@ def fig7_claims(spectra: list[SpectrumStudy]) -> Fig7Claims:
     ]
 
     def two_largest(spectrum: Spectrum) -> tuple[float, float]:
-        above_mean = [p for p in spectrum.peaks if p.omega > 2 * spectrum.resolution]  # not the mean's leakage
+        above_mean = [p for p in spectrum.peaks if p.omega > 5 * spectrum.resolution]  # not the mean's main lobe
         first, second = sorted(above_mean, key=lambda p: -p.amplitude)[:2]
         return abs(second.omega - first.omega), first.omega
 
