@@ -107,7 +107,8 @@ def test_a_diverging_integrator_is_stopped_by_the_guards_and_paused():
         if run.failure:
             break
     # the stretch or the (compressive) tension, whichever a tick's end sees first
-    assert run.paused and re.match(r"rational_rk: implausible state: (stretch|tension) .* at t = ", run.failure)
+    refused = r"rational_rk: (implausible state: (stretch|tension)|estimated position error) .* at t = "
+    assert run.paused and re.match(refused, run.failure)
     failed_at = float(run.failure.rsplit("at t = ", 1)[1].removesuffix(" s"))
     # the guards look at the state after each stepping call, whose length follows the wall-time budget: the
     # divergence (about 100 s in) is seen within a few hundred seconds

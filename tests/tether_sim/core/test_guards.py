@@ -103,7 +103,8 @@ def test_rational_rk_divergence_on_the_conservative_model_is_refused_by_the_ener
     y0 = Perturbation(tip_velocity_m_s=(0.2, 0.5)).apply(m, eq.state)
     stepper = make_stepper("rational_rk", m, y0, reference=eq.state)
     assert stepper.step_size * spectral_radius(m, y0) == pytest.approx(0.01 * RK4_IMAGINARY_LIMIT)
-    with pytest.raises(IntegrationError, match=r"rational_rk: (energy budget exceeded|implausible state)"):
+    refused = r"rational_rk: (energy budget exceeded|implausible state|estimated position error)"  # whichever first
+    with pytest.raises(IntegrationError, match=refused):
         record(m, stepper, 5310.0, 10.0)
     assert stepper.status == "failed"
 
@@ -115,7 +116,8 @@ def test_rational_rk_divergence_with_drag_is_refused_by_the_material_bounds():
     eq = spectrum(m)[1]
     y0 = Perturbation(tip_velocity_m_s=(0.2, 0.5)).apply(m, eq.state)
     stepper = make_stepper("rational_rk", m, y0, reference=eq.state)
-    with pytest.raises(IntegrationError, match=r"rational_rk: implausible state: (stretch|tension) .* at t = "):
+    refused = r"rational_rk: (implausible state: (stretch|tension)|estimated position error) .* at t = "
+    with pytest.raises(IntegrationError, match=refused):
         record(m, stepper, 5310.0, 10.0)
 
 

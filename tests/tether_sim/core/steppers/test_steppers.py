@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from tether_sim.core import Discretization, IntegrationError, Perturbation, make_stepper
+from tether_sim.core import Discretization, IntegrationError, ModelOptions, Perturbation, TetherModel, make_stepper
 from tether_sim.core.steppers import DormandPrince45, RationalRungeKutta, RungeKutta4, ScipyStepper, stable_step
 
 from ..helpers import model, spectrum
@@ -191,3 +191,30 @@ def test_rational_rk_stability_limit_on_the_linearized_tether(drag, report):
     )
     assert errors[0.28] > 0.5 and errors[0.057] < 0.025
     assert RationalRungeKutta.stability_limit == pytest.approx(0.06)
+
+
+def test_rational_rk_estimates_its_error_and_refuses_what_it_cannot_meet():
+    """The step-doubling estimate follows the true position error (against dopri5 at rtol 1e-11) within a
+    factor 2 on the 80 km case (N = 20, planar): a 0.1 m/s kick stays at 3e-8 l0 over 2000 s and runs through;
+    a 5 km displacement reaches 1e-5 l0, the method's contract, at about 1200 s and is refused with the
+    estimate, where it used to exit 0 with the error growing on."""
+    m = TetherModel(discretization=Discretization(20), options=ModelOptions(planar=True))
+    eq = spectrum(m)[1]
+    w = m.parameters.orbit_rate_rad_s
+    positions = slice(0, m.layout.size // 2)
+    for perturbation, refused in ((Perturbation(tip_velocity_m_s=(0.0, 0.1)), False),
+                                  (Perturbation(tip_displacement_m=(0.0, 5000.0)), True)):  # fmt: skip
+        y0 = perturbation.apply(m, eq.state)
+        reference = make_stepper("dopri5", m, y0, rtol=1e-11, atol=1e-13, guarded=False)  # compiled
+        stepper = make_stepper("rational_rk", m, y0, reference=eq.state)
+        true = 0.0
+        for t_s in (400.0, 800.0, 1200.0, 1600.0, 2000.0):
+            try:
+                y = stepper.advance_to(t_s * w)
+            except IntegrationError as error:
+                assert refused and "estimated position error" in str(error) and true > 5e-6
+                break
+            true = float(np.max(np.abs(y - reference.advance_to(t_s * w))[positions]))
+            assert 0.5 * true < stepper.error_estimate < 2.0 * true
+        else:
+            assert not refused and stepper.error_estimate < 1e-7

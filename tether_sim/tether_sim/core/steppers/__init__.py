@@ -10,6 +10,7 @@ from ..model import TetherModel
 from .base import FixedStepStepper, IntegrationError, Stepper
 from .dormand_prince import DormandPrince45
 from .exponential import DEFAULT_STEPS_PER_ORBIT, ExponentialEquilibrium
+from .rational_runge_kutta import ERROR_BUDGET as RATIONAL_ERROR_BUDGET
 from .rational_runge_kutta import RationalRungeKutta
 from .rosenbrock_w import RosenbrockW, factoring_order
 from .runge_kutta4 import RK4_IMAGINARY_LIMIT, RungeKutta4
@@ -95,7 +96,8 @@ def _stepper(
         h = method.default_step_fraction * RK4_IMAGINARY_LIMIT / radius if step_size is None else step_size
         if method is RungeKutta4:
             return RungeKutta4(model.rhs, t0, y0, h, kernel=model.compiled_rhs)
-        return method(model.rhs, t0, y0, h)
+        positions = slice(0, model.layout.size // 2)
+        return method(model.rhs, t0, y0, h, watched=positions, error_budget=RATIONAL_ERROR_BUDGET)
     if integrator == DormandPrince45.name:
         return DormandPrince45(model.rhs, t0, y0, rtol=rtol, atol=atol, kernel=model.compiled_rhs)
     if integrator == RosenbrockW.name:
