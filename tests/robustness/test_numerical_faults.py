@@ -57,8 +57,10 @@ def test_a_blow_up_in_the_sim_process_is_reported_paused_and_reset(processes, gr
     wait_for(lambda: errors_since(started), TIMEOUT_S, "ERROR diagnostics from the sim process")
     failed_at = time.monotonic()
     first = errors_since(started)[0]
-    # the guards (tether_sim.core.guards) see the stretch beyond the material's limit before any overflow
-    assert "rk4: implausible state: " in first.message or "non-finite" in first.message, first.message
+    # the guards (tether_sim.core.guards) see the stretch beyond the material's limit, or the breakdown the strain
+    # field shows, before any overflow
+    seen = ("rk4: implausible state: ", "rk4: numerical breakdown of ", "non-finite")
+    assert any(text in first.message for text in seen), first.message
     sim_time = float(next(kv.value for kv in first.values if kv.key == "sim_time_s"))
     # (the client may match the sim only after the blow-up: discovery takes up to 2.5 s on loopback)
     assert all(finite for _, _, finite in states), "a non-finite state reached tether/state"

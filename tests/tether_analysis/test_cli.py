@@ -286,8 +286,10 @@ LOCAL_DAMPED = ("--damping", "2", "--damping-model", "paper", "--stencil", "3")
 @pytest.mark.parametrize(
     ("flags", "reason", "must_refuse"),
     [
-        # the rational RK at its default step diverges (y_l reached 8.7e7 m over an orbit, with exit 0)
-        (("--integrator", "rational_rk", "--perturb", "velocity=0.2,0.5"), "rational_rk: implausible state", True),
+        # the rational RK at its default step diverges (y_l reached 8.7e7 m over an orbit, with exit 0): its
+        # error estimate refuses it first
+        (("--integrator", "rational_rk", "--perturb", "velocity=0.2,0.5"), "rational_rk: estimated position error",
+         True),
         ((*LOCAL_DAMPED, "--distribution", "uniform", "--integrator", "radau"), "radau: ", True),
         ((*LOCAL_DAMPED, "--distribution", "uniform", "--integrator", "dopri5"), "dopri5: ", True),
         ((*LOCAL_DAMPED, "--integrator", "rk4"), "rk4: ", True),

@@ -3,7 +3,18 @@
 import numpy as np
 import pytest
 
-from tether_sim.core import Discretization, IntegrationError, Perturbation, guards, make_stepper, record
+from tether_sim.core import (
+    Discretization,
+    IntegrationError,
+    ModelOptions,
+    Perturbation,
+    TetherModel,
+    TetherParameters,
+    guards,
+    make_stepper,
+    record,
+    solve_equilibrium,
+)
 from tether_sim.core.guards import KEVLAR_29, JacobiBudget, PlausibilityGuard, has_jacobi_integral
 from tether_sim.core.steppers import RK4_IMAGINARY_LIMIT, spectral_radius, stable_step
 
@@ -160,3 +171,19 @@ def test_without_a_reference_the_energy_budget_is_relative_to_the_equilibrium():
     (budget,) = [g for g in make_stepper("rk4", m, y0).guards if isinstance(g, JacobiBudget)]
     assert budget.scale == pytest.approx(JacobiBudget(m, y0, eq.state).scale, rel=1e-6)
     make_stepper("rk4", m, y0).advance_to(2 * np.pi)  # one orbit in one call, within the budget
+
+
+def test_a_slack_breakdown_of_the_collocated_reading_is_named_not_called_a_broken_tether():
+    """20 km / 100 kg kicked up at 20 m/s, no drag or damping: the lower tether goes slack and the paper
+    reading's collocation breaks down on it (strain from -69 % to +13 % between nodes after 30 s); the
+    refusal says so, where it used to report a stretch beyond the elongation at break, a material failure
+    that did not happen.  (The consistent reading carries the same run through slack and the snap:
+    dopri5, 3000 s, tension >= 0, Shuttle tension up to 686 N.)"""
+    p = TetherParameters(length_m=20e3, subsatellite_mass_kg=100.0)
+    m = TetherModel(p, Discretization(20), ModelOptions(tether_aerodynamics=False, subsatellite_aerodynamics=False))
+    eq = solve_equilibrium(m)
+    y0 = Perturbation(tip_velocity_m_s=(-20.0, 0.0, 0.0)).apply(m, eq.state)
+    stepper = make_stepper("rk4", m, y0, reference=eq.state)
+    with pytest.raises(IntegrationError, match=r"rk4: numerical breakdown of a slack tether, not a material failure: "
+                       r"the strain runs from -[0-9.]+% \([0-9]+ of 20 nodes slack\)"):  # fmt: skip
+        record(m, stepper, 200.0, 10.0)  # sampled as tether simulate samples it

@@ -101,7 +101,10 @@ class PlausibilityGuard:
             raise IntegrationError(f"{reason} at t = {t / self.model.parameters.orbit_rate_rad_s:.6g} s")
 
     def violation(self, state: NDArray[np.float64]) -> str:
-        """The first bound the state breaks, in words with SI values; '' when none."""
+        """The first bound the state breaks, in words with SI values; '' when none.  A stretch beyond the
+        elongation at break is named for what it is: a numerical breakdown where the strain jumps by more than
+        that between neighbouring nodes or the collocated reading has gone slack, a snap load where slack nodes
+        remain in a reading that carries slack, else the material's bound."""
         m, p, mat = self.model, self.model.parameters, self.material
         if m.reel is not None:
             length_m = m.unstretched_length(state) * p.length_m
@@ -115,6 +118,23 @@ class PlausibilityGuard:
         k = int(np.argmax(strain))
         where = f"s0 = {m.s0[k] * p.length_m / 1e3:.3g} km"
         if strain[k] > mat.elongation_at_break:
+            slack = int(np.count_nonzero(m.slack_nodes(state)))
+            jump = float(np.max(np.abs(np.diff(strain)))) if strain.size > 1 else 0.0
+            collocated = m.options.reading == "paper" and not m.options.massless_tether
+            if (slack and collocated) or jump > mat.elongation_at_break:
+                what = "a slack tether" if slack else "the strain field"
+                return (
+                    f"numerical breakdown of {what}, not a material failure: the strain runs from "
+                    f"{float(np.min(strain)):.3%} ({slack} of {strain.size} nodes slack) to {strain[k]:.3%} at "
+                    f"{where}, {jump:.3%} between neighbouring nodes; the paper reading, collocated, does not carry "
+                    "slack (run slack cases with the consistent reading and an adaptive integrator)"
+                )
+            if slack:
+                return (
+                    f"snap load: stretch {strain[k]:.3%} at {where}, beyond the elongation at break "
+                    f"{mat.elongation_at_break:.1%} of the tether ({mat.name}), as it snaps taut with {slack} of "
+                    f"{strain.size} nodes still slack"
+                )
             return (
                 f"implausible state: stretch {strain[k]:.3%} at {where} exceeds the elongation at break "
                 f"{mat.elongation_at_break:.1%} of the tether ({mat.name})"
