@@ -157,3 +157,20 @@ def test_a_reel_in_beyond_the_hill_limit_tumbles_the_subsatellite_as_the_rigid_r
     assert error[times <= 1000.0].max() < 0.1 and error[times <= 1600.0].max() < 1.0 and error.max() < 8.0
     tension = [float(np.max(model.tension(s))) * p.tension_scale_n for s in samples]
     assert min(tension) > 0 and tension[-1] > 5 * tension[0]
+
+
+def test_a_fixed_step_follows_the_spectrum_as_the_tether_shortens():
+    """rk4 hauling in 10 km at 5 m/s for 1000 s (to 5 km): the spectral radius grows as the tether shortens, and
+    the step chosen for the start would pass rk4's stability limit at about 1030 s, where the run used to be
+    refused; the guard brings the step back to rk4's default as rho grows, and the run follows dopri5's."""
+    parameters = TetherParameters(length_m=10e3, subsatellite_mass_kg=1000.0)
+    model, start = reeled(12, law=ReelLaw("rate", rate_m_s=-5.0), parameters=parameters)
+    rk4 = make_stepper("rk4", model, start, reference=start)
+    first = rk4.step_size
+    reference = make_stepper("dopri5", model, start, rtol=1e-10, atol=1e-12)
+    w = parameters.orbit_rate_rad_s
+    for t_s in np.arange(100.0, 1001.0, 100.0):
+        y, exact = rk4.advance_to(t_s * w), reference.advance_to(t_s * w)
+        assert np.max(np.abs(y[:-2] - exact[:-2])) < 1e-6, t_s  # l0, l0 omega
+    assert model.unstretched_length(y) * 10e3 == pytest.approx(5000.0, rel=1e-9)
+    assert rk4.step_size < 0.7 * first

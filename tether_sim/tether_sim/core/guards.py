@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from .equilibrium import solve_equilibrium
 from .model import TetherModel
-from .steppers import spectral_radius
+from .steppers import RK4_IMAGINARY_LIMIT, spectral_radius
 from .steppers.base import FixedStepStepper, IntegrationError, StateGuard, Stepper
 from .steppers.exponential import ExponentialEquilibrium
 
@@ -62,6 +62,9 @@ JACOBI_BUDGET = 5e-2
 #: The stability guard recomputes the spectral radius when the strain field has moved by this fraction
 #: of its largest value since the last computation (the radius follows the stretch and the tension).
 RADIUS_RECHECK = 0.25
+#: A reeled run's fixed step is brought back to the method's default for the current spectral radius once it is
+#: this many times that default (StepStabilityGuard); the length is rechecked when it has moved by 5 %.
+STEP_FOLLOW = 1.2
 #: Shortest reeled length, as a fraction of l0: the grid eta = s0/l stiffens as 1/l^2 when l goes to 0.
 MIN_REELED_FRACTION = 0.01
 
@@ -190,27 +193,41 @@ class JacobiBudget:
 
 class StepStabilityGuard:
     """h rho(J) within the stability limit of an explicit fixed-step method, at the start and whenever the
-    strain field has moved enough to change the spectral radius."""
+    strain field (or, reeled, the length by RADIUS_RECHECK) has moved enough to change the spectral radius.
+    On a reeled tether the step follows the spectrum: rho grows as the tether shortens, and a step past
+    STEP_FOLLOW times the method's default for the current rho is brought back to that default, so that the
+    run goes on down to the guard's shortest length instead of being refused on a step chosen for the start."""
 
     def __init__(self, model: TetherModel, stepper: FixedStepStepper, radius: float | None = None) -> None:
         """radius: the spectral radius at the stepper's state when already known (not computed twice)."""
         self.model = model
-        self.step_size = stepper.step_size
+        self.stepper = stepper
         self.limit = stepper.stability_limit
         self._strain: NDArray[np.float64] | None = None
+        self._length = model.unstretched_length(stepper.y)
         self._known = (stepper.y.copy(), radius) if radius is not None else None
+
+    @property
+    def step_size(self) -> float:
+        return self.stepper.step_size
 
     def __call__(self, t: float, state: NDArray[np.float64]) -> None:
         strain = self.model.strain(state)
+        length = self.model.unstretched_length(state)
         if self._strain is not None:
             moved = float(np.max(np.abs(strain - self._strain)))
-            if moved <= RADIUS_RECHECK * max(float(np.max(np.abs(self._strain))), 1e-6):
+            reeled = abs(length / self._length - 1.0) > RADIUS_RECHECK * 0.2 if self.model.reel is not None else False
+            if moved <= RADIUS_RECHECK * max(float(np.max(np.abs(self._strain))), 1e-6) and not reeled:
                 return
         known, self._known = self._known, None
         radius = (
             known[1] if known is not None and np.array_equal(known[0], state) else spectral_radius(self.model, state)
         )
-        self._strain = strain
+        self._strain, self._length = strain, length
+        if self.model.reel is not None:
+            default = self.stepper.default_step_fraction * RK4_IMAGINARY_LIMIT / radius
+            if self.step_size > STEP_FOLLOW * default:
+                self.stepper.step_size = default
         if self.step_size * radius > self.limit:
             w = self.model.parameters.orbit_rate_rad_s
             raise IntegrationError(
