@@ -176,3 +176,20 @@ def test_a_failure_of_the_goals_bookkeeping_aborts_the_goal_not_the_tick(graph):
     assert all(s.reel_mode == ReelCommand.MODE_HOLD and abs(s.reel_rate_m_s) < 1e-3 for s in states)
     assert not deployer.sim.runner.paused
     end_goal(deployer, "succeed")
+
+
+def test_a_burst_of_goals_is_answered_whole(graph):
+    """30 goals sent at once from one client: every one is answered (the goal service's default depth, 10,
+    left 19 of them unanswered), one accepted, the others rejected while it runs; its cancel is answered and
+    it ends with its result."""
+    deployer = Deployer(graph)
+    target = deployer.states[-1].length_m + 500.0
+    futures = [deployer.client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5))
+               for _ in range(30)]  # fmt: skip
+    wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S,
+             what=f"every answer ({sum(f.done() for f in futures)} of 30)")  # fmt: skip
+    accepted = [f.result() for f in futures if f.result().accepted]
+    assert len(accepted) == 1
+    cancel = accepted[0].cancel_goal_async()
+    wait_for(cancel.done, timeout_s=TIMEOUT_S, what="the cancel's answer")
+    assert deployer.result(accepted[0]).status == GoalStatus.STATUS_CANCELED
