@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from tether_msgs.action import Deploy
 from tether_msgs.msg import ReelCommand
 from tether_msgs_py import names
+from tether_msgs_py.qos import ACTION_SERVICE_QOS
 from tether_sim.nodes.sim import DEPLOY_TOLERANCE_M
 from tether_sim.testing import reel_command, wait_for
 
@@ -179,15 +180,20 @@ def test_a_failure_of_the_goals_bookkeeping_aborts_the_goal_not_the_tick(graph):
 
 
 def test_a_burst_of_goals_is_answered_whole(graph):
-    """30 goals sent at once from one client: every one is answered (the goal service's default depth, 10,
-    left 19 of them unanswered), one accepted, the others rejected while it runs; its cancel is answered and
-    it ends with its result."""
+    """30 goals sent at once from one client that takes the contract's ACTION_SERVICE_QOS: every one is answered
+    (the goal service's default depth, 10, left 19 of them unanswered), one accepted, the others rejected while it
+    runs; its cancel is answered and it ends with its result."""
     deployer = Deployer(graph)
+    # the contract's QoS on the client's side too: a writer keeping the default 10 drops the burst's first
+    # requests before the server has them
+    client = ActionClient(deployer.node, Deploy, names.DEPLOY_ACTION, goal_service_qos_profile=ACTION_SERVICE_QOS,
+                          result_service_qos_profile=ACTION_SERVICE_QOS,
+                          cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
+    assert client.wait_for_server(timeout_sec=10.0)
     target = deployer.states[-1].length_m + 500.0
-    futures = [deployer.client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5))
-               for _ in range(30)]  # fmt: skip
-    wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S,
-             what=f"every answer ({sum(f.done() for f in futures)} of 30)")  # fmt: skip
+    futures = [client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5)) for _ in range(30)]
+    wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S, what="every answer")
+    assert sum(f.done() for f in futures) == 30
     accepted = [f.result() for f in futures if f.result().accepted]
     assert len(accepted) == 1
     cancel = accepted[0].cancel_goal_async()
