@@ -189,13 +189,15 @@ def test_a_burst_of_goals_is_answered_whole(graph):
     client = ActionClient(deployer.node, Deploy, names.DEPLOY_ACTION, goal_service_qos_profile=ACTION_SERVICE_QOS,
                           result_service_qos_profile=ACTION_SERVICE_QOS,
                           cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
-    assert client.wait_for_server(timeout_sec=10.0)
-    target = deployer.states[-1].length_m + 500.0
-    futures = [client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5)) for _ in range(30)]
-    wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S, what="every answer")
-    assert sum(f.done() for f in futures) == 30
-    accepted = [f.result() for f in futures if f.result().accepted]
-    assert len(accepted) == 1
-    cancel = accepted[0].cancel_goal_async()
-    wait_for(cancel.done, timeout_s=TIMEOUT_S, what="the cancel's answer")
-    assert deployer.result(accepted[0]).status == GoalStatus.STATUS_CANCELED
+    try:
+        assert client.wait_for_server(timeout_sec=10.0)
+        target = deployer.states[-1].length_m + 500.0
+        futures = [client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5)) for _ in range(30)]
+        wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S, what="every answer")
+        accepted = [f.result() for f in futures if f.result().accepted]
+        assert len(accepted) == 1
+        cancel = accepted[0].cancel_goal_async()
+        wait_for(cancel.done, timeout_s=TIMEOUT_S, what="the cancel's answer")
+        assert deployer.result(accepted[0]).status == GoalStatus.STATUS_CANCELED
+    finally:
+        client.destroy()  # before the graph destroys its node: nothing of it left for the executor
