@@ -102,7 +102,8 @@ def run_bag(tmp_path_factory, ros_domain_id):
         sim_args=["--params-file", str(SCENARIO)],
     ) as suite:
         suite.wait_for_state()
-        suite.publish_reel_command(reel_command(**REEL_COMMAND))  # the recorder is its one subscriber
+        # its subscribers are the sim and the recorder: wait for both (with one, the sim's, the recorder could miss it)
+        suite.publish_reel_command(reel_command(**REEL_COMMAND), subscribers=2)
         answer = suite.query_stability(modes=10)
         assert answer.success, answer.message
         suite.wait(

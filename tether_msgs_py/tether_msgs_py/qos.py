@@ -23,10 +23,3 @@ REEL_COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )  # fmt: skip
-#: The tether/deploy action's goal, cancel and result services on the server: the services' defaults (reliable,
-#: volatile) with room for a burst of requests (the default depth, 10, dropped the requests beyond it
-#: unanswered: 19 of 30 goals sent at once), so that every request gets its answer.
-ACTION_SERVICE_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)  # fmt: skip

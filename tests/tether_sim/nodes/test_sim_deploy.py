@@ -13,7 +13,6 @@ from rclpy.parameter import Parameter
 from tether_msgs.action import Deploy
 from tether_msgs.msg import ReelCommand
 from tether_msgs_py import names
-from tether_msgs_py.qos import ACTION_SERVICE_QOS
 from tether_sim.nodes.sim import DEPLOY_TOLERANCE_M
 from tether_sim.testing import reel_command, wait_for
 
@@ -177,27 +176,3 @@ def test_a_failure_of_the_goals_bookkeeping_aborts_the_goal_not_the_tick(graph):
     assert all(s.reel_mode == ReelCommand.MODE_HOLD and abs(s.reel_rate_m_s) < 1e-3 for s in states)
     assert not deployer.sim.runner.paused
     end_goal(deployer, "succeed")
-
-
-def test_a_burst_of_goals_is_answered_whole(graph):
-    """30 goals sent at once from one client that takes the contract's ACTION_SERVICE_QOS: every one is answered
-    (the goal service's default depth, 10, left 19 of them unanswered), one accepted, the others rejected while it
-    runs; its cancel is answered and it ends with its result."""
-    deployer = Deployer(graph)
-    # the contract's QoS on the client's side too: a writer keeping the default 10 drops the burst's first
-    # requests before the server has them
-    client = ActionClient(deployer.node, Deploy, names.DEPLOY_ACTION, goal_service_qos_profile=ACTION_SERVICE_QOS,
-                          result_service_qos_profile=ACTION_SERVICE_QOS,
-                          cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
-    try:
-        assert client.wait_for_server(timeout_sec=10.0)
-        target = deployer.states[-1].length_m + 500.0
-        futures = [client.send_goal_async(Deploy.Goal(target_length_m=target, max_rate_m_s=0.5)) for _ in range(30)]
-        wait_for(lambda: all(f.done() for f in futures), timeout_s=TIMEOUT_S, what="every answer")
-        accepted = [f.result() for f in futures if f.result().accepted]
-        assert len(accepted) == 1
-        cancel = accepted[0].cancel_goal_async()
-        wait_for(cancel.done, timeout_s=TIMEOUT_S, what="the cancel's answer")
-        assert deployer.result(accepted[0]).status == GoalStatus.STATUS_CANCELED
-    finally:
-        client.destroy()  # before the graph destroys its node: nothing of it left for the executor

@@ -63,7 +63,7 @@ from visualization_msgs.msg import MarkerArray
 from tether_msgs.action import Deploy
 from tether_msgs.msg import ReelCommand, TetherConfig, TetherState
 from tether_msgs_py import conversions, names
-from tether_msgs_py.qos import ACTION_SERVICE_QOS, CLOCK_QOS, LATCHED_QOS, REEL_COMMAND_QOS, STREAM_QOS
+from tether_msgs_py.qos import CLOCK_QOS, LATCHED_QOS, REEL_COMMAND_QOS, STREAM_QOS
 
 from ..config import CONFIG_KEYS, DEPLOYER_KEYS, PACING_KEYS, ConfigError, RunConfig
 from ..core import EquilibriumError, IntegrationError
@@ -260,9 +260,7 @@ class SimNode(Node):
         self._goal_lock = threading.Lock()
         ActionServer(self, Deploy, names.DEPLOY_ACTION, execute_callback=self._execute_deploy,
                      goal_callback=self._on_deploy_goal, cancel_callback=lambda _handle: CancelResponse.ACCEPT,
-                     callback_group=ReentrantCallbackGroup(), goal_service_qos_profile=ACTION_SERVICE_QOS,
-                     result_service_qos_profile=ACTION_SERVICE_QOS,
-                     cancel_service_qos_profile=ACTION_SERVICE_QOS)  # fmt: skip
+                     callback_group=ReentrantCallbackGroup())  # fmt: skip
 
         self.reel_mode = ReelCommand.MODE_HOLD  # the applied reel command's mode (hold at a fixed length)
         self.states_published = 0
